@@ -1,0 +1,56 @@
+// hes_cli: the standalone command line. Same options, same files and the same numbers as the
+// Python `hes run`, because both call hes::run and hes::write_outputs.
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "hes/error.hpp"
+#include "hes/run.hpp"
+
+int main(int argc, char** argv) {
+    std::vector<std::string> args(argv + 1, argv + argc);
+    if (!args.empty() && args[0] == "run") args.erase(args.begin());  // `hes_cli run ...` == `hes run ...`
+    std::reverse(args.begin(), args.end());                          // CLI11 takes them reversed
+
+    CLI::App app{"HES heavy-duty vehicle CO2 simulator: one run of a vehicle over a driving cycle"};
+    hes::RunRequest rq;
+    std::string out_dir;
+    bool no_steps = false, quiet = false;
+    double payload_fraction = -1;
+    int passengers = -1;
+    app.add_option("vehicle", rq.vehicle_path, "vehicle file (JSON); default: the embedded generic 6.3 l truck");
+    app.add_option("--cycle", rq.cycle_path, "cycle file (CSV); default: the embedded demonstration cycle");
+    app.add_option("--out", out_dir, "directory for summary.json and steps.csv");
+    app.add_option("--payload-fraction", payload_fraction, "payload as a fraction of the maximum payload (0..1)");
+    app.add_option("--passengers", passengers, "number of passengers at 65 kg each");
+    app.add_flag("--no-steps", no_steps, "summary only: do not record or write the per-step table");
+    app.add_flag("--quiet", quiet, "do not print the summary");
+    app.add_flag_callback("--version", [] { std::printf("hes %s\n", hes::version()); std::exit(0); }, "print the version");
+    try {
+        app.parse(args);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::fprintf(stderr, "hes_cli: error: %s\n", e.what());
+        return 2;
+    }
+    try {
+        rq.loading.payload_fraction = payload_fraction;
+        rq.loading.passengers = passengers;
+        rq.options.record_steps = !no_steps;
+        const hes::RunOutput out = hes::run(rq);
+        if (!out_dir.empty()) hes::write_outputs(out_dir, out);
+        if (!quiet) std::fputs(hes::summary_text(out).c_str(), stdout);
+    } catch (const hes::InputError& e) {
+        std::fprintf(stderr, "hes_cli: error: %s\n", e.what());
+        return 2;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "hes_cli: internal error: %s\n", e.what());
+        return 3;
+    }
+    return 0;
+}

@@ -1,0 +1,22 @@
+// The one exception type for bad input: it names the field path and the reason.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace hes {
+
+class InputError : public std::runtime_error {
+public:
+    InputError(std::string field, std::string reason)
+        : std::runtime_error(field + ": " + reason), field_(std::move(field)), reason_(std::move(reason)) {}
+
+    const std::string& field() const noexcept { return field_; }
+    const std::string& reason() const noexcept { return reason_; }
+
+private:
+    std::string field_;
+    std::string reason_;
+};
+
+}  // namespace hes

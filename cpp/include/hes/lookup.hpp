@@ -1,0 +1,76 @@
+// Table lookups used in the hot loop. Each lookup takes a caller-owned cursor holding the last
+// bracket, because consecutive steps are close in speed and torque; the tables themselves stay
+// immutable so one vehicle can be simulated from several threads at once.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace hes {
+
+// Index i with a[i] <= x < a[i+1], clamped to [0, n-2]; tries the hint and its neighbours first.
+std::size_t find_bracket(const double* a, std::size_t n, double x, std::size_t& hint);
+
+// Piecewise-linear y(x) on strictly increasing x; outside the range the end values are held.
+class Curve1D {
+public:
+    Curve1D() = default;
+    // Checks the axis (finite, strictly increasing, >= 2 points); errors name `field`.
+    Curve1D(std::vector<double> x, std::vector<double> y, const std::string& field);
+
+    double operator()(double x, std::size_t& cursor) const;
+    double operator()(double x) const {
+        std::size_t c = 0;
+        return (*this)(x, c);
+    }
+    const std::vector<double>& x() const { return x_; }
+    const std::vector<double>& y() const { return y_; }
+    bool empty() const { return x_.empty(); }
+
+private:
+    std::vector<double> x_, y_;
+};
+
+struct RowMapCursor {
+    std::size_t row = 0;
+    std::size_t col_lo = 0;
+    std::size_t col_hi = 0;
+};
+
+// z(s, x) on rows of constant s (e.g. engine speed); each row has its own strictly increasing x
+// points (e.g. torque). Lookup: linear in x within the two rows that bracket s, then linear in s
+// (bilinear on a regular grid). Outside the s range the edge row is used. Within a row, x beyond
+// its ends is extrapolated linearly when `extrapolate_x`, else the end value is held.
+class RowMap {
+public:
+    RowMap() = default;
+    // Builds from flat triplets grouped by s (non-decreasing s, strictly increasing x within a
+    // row, at least 2 rows of at least 2 points). Errors name `field`.
+    RowMap(const std::vector<double>& s, const std::vector<double>& x, const std::vector<double>& z,
+           const std::string& field, bool extrapolate_x);
+
+    double operator()(double s, double x, RowMapCursor& cursor) const;
+    double operator()(double s, double x) const {
+        RowMapCursor c;
+        return (*this)(s, x, c);
+    }
+
+    std::size_t rows() const { return row_s_.size(); }
+    double row_s(std::size_t r) const { return row_s_[r]; }
+    std::size_t row_begin(std::size_t r) const { return row_begin_[r]; }
+    std::size_t row_size(std::size_t r) const { return row_begin_[r + 1] - row_begin_[r]; }
+    const std::vector<double>& x() const { return x_; }
+    const std::vector<double>& z() const { return z_; }
+    bool empty() const { return row_s_.empty(); }
+    // Linear interpolation within row r at x.
+    double row_value(std::size_t r, double x, std::size_t& col) const;
+
+private:
+    std::vector<double> row_s_;
+    std::vector<std::size_t> row_begin_;  // rows() + 1 offsets into x_ and z_
+    std::vector<double> x_, z_;
+    bool extrapolate_x_ = false;
+};
+
+}  // namespace hes

@@ -1,0 +1,57 @@
+// One run from files or embedded defaults to result files: the code path shared by `hes_cli`,
+// the Python `hes run` command and `hes.simulate`, so all give the same numbers and files.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hes/simulator.hpp"
+
+namespace hes {
+
+const char* version();
+std::string sha256_hex(const std::string& bytes);
+
+// The embedded default vehicle (JSON) and demonstration cycle (CSV), compiled in from
+// vehicles/ and cycles/.
+const std::string& default_vehicle_json();
+const std::string& default_cycle_csv();
+const char* default_vehicle_name();
+const char* default_cycle_name();
+
+struct InputRecord {
+    std::string role;    // "vehicle" or "cycle"
+    std::string source;  // file path or "embedded:<name>" or "python:<kind>"
+    std::string sha256;
+};
+
+struct RunRequest {
+    std::string vehicle_path;  // empty: the embedded default
+    std::string cycle_path;    // empty: the embedded default
+    LoadingOverride loading;
+    Options options;
+};
+
+struct RunOutput {
+    Vehicle vehicle;
+    Result result;
+    std::vector<std::string> phase_names;
+    std::vector<InputRecord> inputs;
+};
+
+// Reads the files (or embedded defaults) and simulates.
+RunOutput run(const RunRequest& request);
+// Simulates inputs already loaded; `inputs` records where they came from.
+RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecord> inputs,
+                     const LoadingOverride& loading, const Options& options);
+
+// Result files: summary JSON (text) and the per-step CSV.
+std::string summary_json(const RunOutput& out);
+std::string steps_csv(const RunOutput& out);
+// Writes <dir>/summary.json and, when steps were recorded, <dir>/steps.csv; creates dir.
+void write_outputs(const std::string& dir, const RunOutput& out);
+
+// Human summary printed by both command lines.
+std::string summary_text(const RunOutput& out);
+
+}  // namespace hes

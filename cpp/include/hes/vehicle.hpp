@@ -1,0 +1,132 @@
+// The vehicle as the simulation uses it: SI units (m, s, kg, N, Nm, rad/s, W, kg/s), every table
+// already validated and turned into a lookup. Built only by load_vehicle_json (vehicle_json.cpp),
+// so validation lives in one place.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hes/lookup.hpp"
+
+namespace hes {
+
+enum class VehicleCategory { RigidTruck, Tractor, Bus };
+enum class FuelType { Diesel, Cng };
+enum class RetarderPosition { None, GearboxOutput, GearboxInput };
+
+const char* to_string(VehicleCategory c);
+const char* to_string(FuelType f);
+const char* to_string(RetarderPosition p);
+
+// A gear stage (gear or final drive): ratio = input speed / output speed, and its losses either
+// as a constant efficiency or as a torque-loss map over input speed and input torque (VECTO's
+// .vtlm convention: T_out = (T_in - T_loss) * ratio).
+class GearStage {
+public:
+    GearStage() = default;
+    static GearStage with_efficiency(double ratio, double efficiency);
+    // Map axes in rad/s and Nm. The map must be invertible: T_in - T_loss increasing in T_in.
+    static GearStage with_loss_map(double ratio, const std::vector<double>& input_speed_radps,
+                                   const std::vector<double>& input_torque_nm,
+                                   const std::vector<double>& torque_loss_nm, const std::string& field);
+
+    double ratio() const { return ratio_; }
+    bool has_loss_map() const { return has_map_; }
+    double efficiency() const { return efficiency_; }
+    const RowMap& loss_map() const { return loss_by_input_; }
+
+    // Backward: the input torque that yields `output_torque` at input speed `input_speed`.
+    double input_torque(double input_speed, double output_torque, RowMapCursor& c) const;
+    // Forward: the output torque for a given input torque.
+    double output_torque(double input_speed, double input_torque, RowMapCursor& c) const;
+
+private:
+    double ratio_ = 1.0;
+    double efficiency_ = 1.0;
+    bool has_map_ = false;
+    RowMap loss_by_input_;   // (w_in, T_in) -> T_loss
+    RowMap input_by_output_; // (w_in, T_out) -> T_in, the inverse built at load time
+};
+
+struct GearShiftParameters {
+    double upshift_threshold = 0;    // upshift when n_engine / n_rated rises above this
+    double downshift_threshold = 0;  // downshift when n_engine / n_rated falls below this
+};
+
+struct Engine {
+    FuelType fuel = FuelType::Diesel;
+    double displacement_m3 = 0;
+    double idle_speed = 0;     // rad/s
+    double rated_speed = 0;    // rad/s, speed of maximum power on the full-load curve
+    double max_power_w = 0;
+    double max_speed = 0;      // rad/s, last point of the full-load curve
+    double inertia_kgm2 = 0;
+    Curve1D full_load_torque;  // Nm over rad/s
+    Curve1D drag_torque;       // Nm (negative) over rad/s
+    RowMap fuel_map;           // kg/s over (rad/s, Nm)
+    double whtc_urban = 1, whtc_rural = 1, whtc_motorway = 1;
+    double co2_per_fuel = 0;   // kg CO2 per kg fuel (carbon balance)
+};
+
+struct Gearbox {
+    std::vector<GearStage> gears;                 // gear 1 at index 0
+    std::vector<GearShiftParameters> shift;       // per gear, same indexing
+    double torque_reserve = 0.2;                  // fraction of full load kept free after an upshift
+    double skip_gear_torque_reserve = 0.35;       // larger reserve for a +2 upshift
+    double shift_delay_s = 2.0;
+    double start_torque_reserve = 0.2;
+    int start_gear = 0;                           // 0: chosen at each launch
+    bool skip_gears = true;                       // only used on boxes of more than 7 gears
+};
+
+struct Retarder {
+    RetarderPosition position = RetarderPosition::None;
+    double ratio = 1.0;     // rotor speed / shaft speed
+    Curve1D loss_torque;    // Nm at the rotor over rotor speed (rad/s)
+};
+
+struct Vehicle {
+    std::string name;
+    VehicleCategory category = VehicleCategory::RigidTruck;
+    double curb_mass_kg = 0;
+    double max_payload_kg = 0;
+    double payload_fraction = 0.5;
+    int passengers = 0;
+    double payload_kg = 0;      // max_payload * fraction + 65 kg * passengers
+    double mass_kg = 0;         // curb + payload
+    double cda_m2 = 0;
+    Curve1D crosswind_factor;   // k(v) of eq. 3 over vehicle speed (m/s)
+    std::string crosswind_model;
+    double rolling_resistance_coefficient = 0;
+    double wheel_radius_m = 0;  // effective (dynamic) radius used in eq. 4-7
+    double wheels_inertia_kgm2 = 0;
+    double aux_power_w = 0;
+    Engine engine;
+    Gearbox gearbox;
+    GearStage final_drive;
+    Retarder retarder;
+};
+
+constexpr double kPassengerMassKg = 65.0;
+constexpr double kAirDensity = 1.188;    // kg/m3, paper section 2.2.1
+constexpr double kGravity = 9.81;        // m/s2
+constexpr double kCo2PerDiesel = 3.146;  // kg CO2 per kg diesel, paper section 2.2.3
+constexpr double kCo2PerCng = 2.772;     // kg CO2 per kg CNG (carbon fraction 0.756)
+constexpr double kDieselCarbonPerLitre = 707.0;  // g/L, Korean standard SW_carbon, eq. 20
+constexpr double kCngDensityNormal = 0.7168;     // kg/Nm3, methane at 0 degC and 101.325 kPa
+
+// Parses and validates a native vehicle file (JSON text). Throws InputError naming the field.
+Vehicle load_vehicle_json(const std::string& json_text);
+Vehicle load_vehicle_file(const std::string& path);
+
+// Overrides applied at load time (certification runs fix them): negative means "keep the file's".
+struct LoadingOverride {
+    double payload_fraction = -1;
+    int passengers = -1;
+};
+void apply_loading(Vehicle& v, const LoadingOverride& o);
+
+// k(v) from VECTO's declaration crosswind model (vecto-model-notes 3.3), as a factor on CdA.
+Curve1D vecto_crosswind_factor(VehicleCategory category, double cda_m2);
+
+}  // namespace hes

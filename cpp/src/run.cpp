@@ -1,0 +1,210 @@
+#include "hes/run.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "hes/error.hpp"
+
+namespace hes {
+
+using json = nlohmann::ordered_json;
+
+namespace {
+
+std::string read_file(const std::string& path, const char* role) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(std::string(role) + " file", "cannot open \"" + path + "\"");
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+double nan_if(bool missing, double v) { return missing ? std::numeric_limits<double>::quiet_NaN() : v; }
+
+json summary_object(const Summary& s, const RunOutput& out) {
+    const bool diesel = out.result.fuel == FuelType::Diesel;
+    const double km = s.distance_km;
+    const double fuel_g_per_km = km > 0 ? s.fuel_g / km : NAN;
+    const double co2_g_per_km = km > 0 ? s.co2_g / km : NAN;
+    const double payload_t = out.result.payload_kg * 1e-3;
+    // Eq. 20 with HC and CO neglected: km/L = SW_carbon / (0.273 * CO2 g/km).
+    const double km_per_l = diesel ? kDieselCarbonPerLitre / (0.273 * co2_g_per_km) : NAN;
+    const double km_per_nm3 = diesel ? NAN : kCngDensityNormal * 1e3 / fuel_g_per_km;
+    json j;
+    if (!s.phase.empty()) j["phase"] = s.phase;
+    j["steps"] = s.steps;
+    j["duration_s"] = s.duration_s;
+    j["distance_km"] = km;
+    j["mean_speed_kmh"] = s.mean_speed_kmh;
+    j["fuel_map_g"] = s.fuel_map_g;
+    j["fuel_g"] = s.fuel_g;
+    j["fuel_g_per_km"] = fuel_g_per_km;
+    j["fuel_kg_per_100km"] = fuel_g_per_km / 10.0;
+    j["fuel_l_per_100km"] = nan_if(!diesel, 100.0 / km_per_l);
+    j["fuel_economy_km_per_l"] = nan_if(!diesel, km_per_l);
+    j["fuel_nm3_per_100km"] = nan_if(diesel, 100.0 / km_per_nm3);
+    j["fuel_economy_km_per_nm3"] = nan_if(diesel, km_per_nm3);
+    j["co2_g"] = s.co2_g;
+    j["co2_g_per_km"] = co2_g_per_km;
+    j["co2_g_per_tkm"] = nan_if(payload_t <= 0, co2_g_per_km / payload_t);
+    json e;
+    for (int t = 0; t < kEnergyTermCount; ++t) e[energy_term_name(t)] = s.energy_kwh[t];
+    e["engine"] = s.engine_kwh;
+    e["engine_positive"] = s.engine_positive_kwh;
+    e["engine_negative"] = s.engine_negative_kwh;
+    e["ledger_residual"] = s.ledger_residual_kwh();
+    j["energy_kwh"] = e;
+    j["reduced_speed"] = {{"steps", s.reduced_speed_steps},
+                          {"time_s", s.reduced_speed_time_s},
+                          {"distance_km", s.reduced_speed_distance_km},
+                          {"max_deficit_kmh", s.max_speed_deficit_kmh}};
+    j["gear_shifts"] = s.gear_shifts;
+    return j;
+}
+
+void append_number(std::string& out, double v) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest text that reads back exactly
+    out.append(buf, r.ptr);
+}
+
+}  // namespace
+
+RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecord> inputs, const LoadingOverride& loading,
+                     const Options& options) {
+    apply_loading(vehicle, loading);
+    RunOutput out;
+    out.result = simulate(vehicle, cycle, options);
+    out.vehicle = std::move(vehicle);
+    out.phase_names = cycle.phase_names;
+    out.inputs = std::move(inputs);
+    return out;
+}
+
+RunOutput run(const RunRequest& rq) {
+    std::vector<InputRecord> inputs;
+    const std::string vehicle_text = rq.vehicle_path.empty() ? default_vehicle_json() : read_file(rq.vehicle_path, "vehicle");
+    inputs.push_back({"vehicle", rq.vehicle_path.empty() ? std::string("embedded:") + default_vehicle_name() : rq.vehicle_path,
+                      sha256_hex(vehicle_text)});
+    const std::string cycle_text = rq.cycle_path.empty() ? default_cycle_csv() : read_file(rq.cycle_path, "cycle");
+    inputs.push_back({"cycle", rq.cycle_path.empty() ? std::string("embedded:") + default_cycle_name() : rq.cycle_path,
+                      sha256_hex(cycle_text)});
+    Vehicle vehicle = load_vehicle_json(vehicle_text);
+    const Cycle cycle = parse_cycle_csv(cycle_text, "cycle");
+    return run_loaded(std::move(vehicle), cycle, std::move(inputs), rq.loading, rq.options);
+}
+
+std::string summary_json(const RunOutput& out) {
+    const Vehicle& v = out.vehicle;
+    const Result& r = out.result;
+    json j;
+    j["tool"] = {{"name", "hes"}, {"version", version()}};
+    json inputs = json::array();
+    for (const auto& in : out.inputs) inputs.push_back({{"role", in.role}, {"source", in.source}, {"sha256", in.sha256}});
+    j["inputs"] = inputs;
+    j["options"] = {{"payload_fraction", v.payload_fraction},
+                    {"passengers", v.passengers},
+                    {"record_steps", r.options.record_steps},
+                    {"whtc_weights_without_phase",
+                     {{"urban", r.options.whtc_weight_urban}, {"rural", r.options.whtc_weight_rural},
+                      {"motorway", r.options.whtc_weight_motorway}}}};
+    j["vehicle"] = {{"name", v.name},
+                    {"category", to_string(v.category)},
+                    {"fuel", to_string(v.engine.fuel)},
+                    {"curb_mass_kg", v.curb_mass_kg},
+                    {"payload_kg", v.payload_kg},
+                    {"mass_kg", v.mass_kg},
+                    {"wheel_radius_m", v.wheel_radius_m},
+                    {"crosswind_correction", v.crosswind_model},
+                    {"rated_speed_rpm", v.engine.rated_speed * 30.0 / 3.14159265358979323846},
+                    {"max_power_kw", v.engine.max_power_w * 1e-3},
+                    {"gears", v.gearbox.gears.size()},
+                    {"retarder", to_string(v.retarder.position)}};
+    j["summary"] = summary_object(r.total, out);
+    json phases = json::object();
+    for (const auto& p : r.phases) phases[p.phase] = summary_object(p, out);
+    j["phases"] = phases;
+    return j.dump(2) + "\n";
+}
+
+std::string steps_csv(const RunOutput& out) {
+    const Eigen::ArrayXXd& s = out.result.steps;
+    std::string csv;
+    csv.reserve(static_cast<std::size_t>(s.rows()) * 300 + 1024);
+    for (int c = 0; c < kStepColumnCount; ++c) {
+        if (c) csv += ',';
+        csv += step_column_name(c);
+    }
+    csv += '\n';
+    for (Eigen::Index i = 0; i < s.rows(); ++i) {
+        for (int c = 0; c < kStepColumnCount; ++c) {
+            if (c) csv += ',';
+            const double x = s(i, c);
+            if (c == kPhase) {
+                const int p = static_cast<int>(x);
+                if (p >= 0 && p < static_cast<int>(out.phase_names.size())) csv += out.phase_names[p];
+            } else if (c == kGear || c == kClutchState || c == kSpeedReduced) {
+                csv += std::to_string(static_cast<int>(x));
+            } else {
+                append_number(csv, x);
+            }
+        }
+        csv += '\n';
+    }
+    return csv;
+}
+
+void write_outputs(const std::string& dir, const RunOutput& out) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw InputError("out", "cannot create directory \"" + dir + "\": " + ec.message());
+    auto write = [&](const std::string& name, const std::string& text) {
+        const std::string path = (std::filesystem::path(dir) / name).string();
+        std::ofstream f(path, std::ios::binary);
+        if (!f) throw InputError("out", "cannot write \"" + path + "\"");
+        f << text;
+    };
+    write("summary.json", summary_json(out));
+    if (out.result.options.record_steps) write("steps.csv", steps_csv(out));
+}
+
+std::string summary_text(const RunOutput& out) {
+    const Summary& s = out.result.total;
+    const double km = s.distance_km;
+    char buf[1024];
+    std::string text;
+    std::snprintf(buf, sizeof buf, "HES %s  vehicle: %s  (%s, %s, %.0f kg incl. %.0f kg payload)\n", version(),
+                  out.vehicle.name.c_str(), to_string(out.vehicle.category), to_string(out.vehicle.engine.fuel),
+                  out.vehicle.mass_kg, out.vehicle.payload_kg);
+    text += buf;
+    for (const auto& in : out.inputs) {
+        std::snprintf(buf, sizeof buf, "  %-7s %s  sha256 %.16s...\n", in.role.c_str(), in.source.c_str(), in.sha256.c_str());
+        text += buf;
+    }
+    auto line = [&](const Summary& p, const char* label) {
+        const double d = p.distance_km;
+        std::snprintf(buf, sizeof buf, "  %-9s %8.1f s %8.3f km %6.1f km/h  fuel %7.2f g/km  CO2 %7.2f g/km  reduced-speed %5.1f s\n",
+                      label, p.duration_s, d, p.mean_speed_kmh, d > 0 ? p.fuel_g / d : 0.0, d > 0 ? p.co2_g / d : 0.0,
+                      p.reduced_speed_time_s);
+        text += buf;
+    };
+    line(s, "cycle");
+    for (const auto& p : out.result.phases) line(p, p.phase.c_str());
+    if (out.vehicle.engine.fuel == FuelType::Diesel && km > 0) {
+        const double km_per_l = kDieselCarbonPerLitre / (0.273 * s.co2_g / km);
+        std::snprintf(buf, sizeof buf, "  fuel economy %.3f km/L (%.2f L/100 km)\n", km_per_l, 100.0 / km_per_l);
+        text += buf;
+    }
+    std::snprintf(buf, sizeof buf, "  engine %.3f kWh (positive %.3f), ledger residual %.3g kWh\n", s.engine_kwh,
+                  s.engine_positive_kwh, s.ledger_residual_kwh());
+    text += buf;
+    return text;
+}
+
+}  // namespace hes

@@ -1,0 +1,459 @@
+// Native vehicle file (JSON, format version 1) -> validated Vehicle. This is the one place where
+// vehicle input is checked; Python and both command lines come through here.
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <limits>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "hes/error.hpp"
+#include "hes/vehicle.hpp"
+
+namespace hes {
+
+using json = nlohmann::json;
+
+namespace {
+
+constexpr double kRpmToRadps = 3.14159265358979323846 / 30.0;
+constexpr int kFormatVersion = 1;
+
+std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
+
+void check_keys(const json& obj, const std::string& path, std::initializer_list<const char*> allowed) {
+    for (auto it = obj.begin(); it != obj.end(); ++it) {
+        bool known = false;
+        for (const char* a : allowed) known = known || it.key() == a;
+        if (!known) throw InputError(join(path, it.key()), "unknown field");
+    }
+}
+
+const json& object(const json& parent, const std::string& path, const char* key) {
+    const std::string p = join(path, key);
+    if (!parent.contains(key)) throw InputError(p, "missing");
+    const json& j = parent.at(key);
+    if (!j.is_object()) throw InputError(p, "must be an object");
+    return j;
+}
+
+double number(const json& parent, const std::string& path, const char* key) {
+    const std::string p = join(path, key);
+    if (!parent.contains(key)) throw InputError(p, "missing");
+    const json& j = parent.at(key);
+    if (!j.is_number()) throw InputError(p, "must be a number");
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) throw InputError(p, "must be finite");
+    return v;
+}
+
+double number_or(const json& parent, const std::string& path, const char* key, double fallback) {
+    return parent.contains(key) ? number(parent, path, key) : fallback;
+}
+
+double positive(const json& parent, const std::string& path, const char* key) {
+    const double v = number(parent, path, key);
+    if (!(v > 0)) throw InputError(join(path, key), "must be positive, got " + std::to_string(v));
+    return v;
+}
+
+void check_range(double v, const std::string& p, double lo, double hi) {
+    if (!(v >= lo && v <= hi))
+        throw InputError(p, "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                                std::to_string(v));
+}
+
+std::string text(const json& parent, const std::string& path, const char* key) {
+    const std::string p = join(path, key);
+    if (!parent.contains(key)) throw InputError(p, "missing");
+    const json& j = parent.at(key);
+    if (!j.is_string()) throw InputError(p, "must be a string");
+    return j.get<std::string>();
+}
+
+std::vector<double> numbers(const json& parent, const std::string& path, const char* key, double scale = 1.0) {
+    const std::string p = join(path, key);
+    if (!parent.contains(key)) throw InputError(p, "missing");
+    const json& j = parent.at(key);
+    if (!j.is_array()) throw InputError(p, "must be an array of numbers");
+    std::vector<double> out;
+    out.reserve(j.size());
+    for (std::size_t i = 0; i < j.size(); ++i) {
+        if (!j[i].is_number()) throw InputError(p, "must be an array of numbers, item " + std::to_string(i));
+        const double v = j[i].get<double>();
+        if (!std::isfinite(v)) throw InputError(p, "value is not finite, item " + std::to_string(i));
+        out.push_back(v * scale);
+    }
+    return out;
+}
+
+// Maximum of T(w)*w over a piecewise-linear full-load curve, exactly (vertices and the interior
+// stationary point of each segment).
+void rated_point(const Curve1D& fl, double& speed, double& power) {
+    const auto& w = fl.x();
+    const auto& t = fl.y();
+    speed = w[0];
+    power = w[0] * t[0];
+    for (std::size_t i = 0; i + 1 < w.size(); ++i) {
+        const double s = (t[i + 1] - t[i]) / (w[i + 1] - w[i]);
+        double cand[2] = {w[i + 1], std::numeric_limits<double>::quiet_NaN()};
+        if (s < 0) cand[1] = (s * w[i] - t[i]) / (2 * s);
+        for (double c : cand) {
+            if (!(c >= w[i] && c <= w[i + 1])) continue;
+            const double p = c * (t[i] + s * (c - w[i]));
+            if (p > power) power = p, speed = c;
+        }
+    }
+}
+
+GearStage parse_stage(const json& j, const std::string& path, double ratio, double min_input_torque,
+                      double max_input_torque) {
+    const bool has_eff = j.contains("efficiency");
+    const bool has_map = j.contains("loss_map");
+    if (has_eff == has_map) throw InputError(path, "give exactly one of efficiency or loss_map");
+    if (has_eff) {
+        const double eff = number(j, path, "efficiency");
+        if (!(eff > 0 && eff <= 1)) throw InputError(join(path, "efficiency"), "must lie in (0, 1], got " + std::to_string(eff));
+        return GearStage::with_efficiency(ratio, eff);
+    }
+    const std::string mp = join(path, "loss_map");
+    const json& m = object(j, path, "loss_map");
+    check_keys(m, mp, {"input_speed_rpm", "input_torque_nm", "torque_loss_nm"});
+    const auto speed = numbers(m, mp, "input_speed_rpm", kRpmToRadps);
+    const auto torque = numbers(m, mp, "input_torque_nm");
+    const auto loss = numbers(m, mp, "torque_loss_nm");
+    for (std::size_t i = 0; i < loss.size(); ++i)
+        if (loss[i] < 0) throw InputError(join(mp, "torque_loss_nm"), "must not be negative, item " + std::to_string(i));
+    for (std::size_t i = 0; i < speed.size(); ++i)
+        if (speed[i] < 0) throw InputError(join(mp, "input_speed_rpm"), "must not be negative, item " + std::to_string(i));
+    GearStage stage = GearStage::with_loss_map(ratio, speed, torque, loss, mp);
+    const RowMap& map = stage.loss_map();
+    for (std::size_t r = 0; r < map.rows(); ++r) {
+        const double lo = map.x()[map.row_begin(r)];
+        const double hi = map.x()[map.row_begin(r) + map.row_size(r) - 1];
+        const std::string row = " at " + std::to_string(map.row_s(r) / kRpmToRadps) + " rpm";
+        if (lo > min_input_torque + 1e-6 || hi < max_input_torque - 1e-6)
+            throw InputError(join(mp, "input_torque_nm"),
+                             "must cover the driveline torque range [" + std::to_string(min_input_torque) + ", " +
+                                 std::to_string(max_input_torque) + "] Nm" + row + ", covers [" + std::to_string(lo) +
+                                 ", " + std::to_string(hi) + "]");
+    }
+    return stage;
+}
+
+Engine parse_engine(const json& j, const std::string& path) {
+    check_keys(j, path, {"fuel", "displacement_cm3", "idle_speed_rpm", "inertia_kgm2", "full_load_curve", "fuel_map",
+                         "whtc_correction", "model_name"});
+    Engine e;
+    const std::string fuel = text(j, path, "fuel");
+    if (fuel == "diesel") e.fuel = FuelType::Diesel, e.co2_per_fuel = kCo2PerDiesel;
+    else if (fuel == "cng") e.fuel = FuelType::Cng, e.co2_per_fuel = kCo2PerCng;
+    else throw InputError(join(path, "fuel"), "must be \"diesel\" or \"cng\", got \"" + fuel + "\"");
+    e.displacement_m3 = positive(j, path, "displacement_cm3") * 1e-6;
+    e.idle_speed = positive(j, path, "idle_speed_rpm") * kRpmToRadps;
+    // Default inertia: VECTO's declaration rule (1.3 + 0.41 + 0.27 V[l] kg m2), since the
+    // displacement table of the paper (Supplementary Table A.5) is not published with it.
+    e.inertia_kgm2 = number_or(j, path, "inertia_kgm2", 1.3 + 0.41 + 0.27 * e.displacement_m3 * 1e3);
+    if (e.inertia_kgm2 < 0) throw InputError(join(path, "inertia_kgm2"), "must not be negative");
+
+    const std::string fp = join(path, "full_load_curve");
+    const json& fl = object(j, path, "full_load_curve");
+    check_keys(fl, fp, {"speed_rpm", "full_load_torque_nm", "drag_torque_nm"});
+    auto fl_speed = numbers(fl, fp, "speed_rpm", kRpmToRadps);
+    auto fl_torque = numbers(fl, fp, "full_load_torque_nm");
+    auto drag = numbers(fl, fp, "drag_torque_nm");
+    e.full_load_torque = Curve1D(fl_speed, fl_torque, join(fp, "full_load_torque_nm"));
+    e.drag_torque = Curve1D(fl_speed, drag, join(fp, "drag_torque_nm"));
+    for (std::size_t i = 0; i < fl_torque.size(); ++i) {
+        if (fl_torque[i] < 0) throw InputError(join(fp, "full_load_torque_nm"), "must not be negative, item " + std::to_string(i));
+        if (drag[i] > 0) throw InputError(join(fp, "drag_torque_nm"), "must not be positive, item " + std::to_string(i));
+        if (fl_speed[i] <= 0) throw InputError(join(fp, "speed_rpm"), "must be positive, item " + std::to_string(i));
+    }
+    if (fl_speed.front() > e.idle_speed + 1e-9)
+        throw InputError(join(fp, "speed_rpm"), "must start at or below the idle speed");
+    e.max_speed = fl_speed.back();
+    rated_point(e.full_load_torque, e.rated_speed, e.max_power_w);
+    if (e.rated_speed <= e.idle_speed) throw InputError(fp, "maximum power must lie above the idle speed");
+
+    const std::string mp = join(path, "fuel_map");
+    const json& fm = object(j, path, "fuel_map");
+    check_keys(fm, mp, {"speed_rpm", "torque_nm", "fuel_g_per_h"});
+    const auto m_speed = numbers(fm, mp, "speed_rpm", kRpmToRadps);
+    const auto m_torque = numbers(fm, mp, "torque_nm");
+    const auto m_fuel = numbers(fm, mp, "fuel_g_per_h", 1.0 / 3.6e6);  // g/h -> kg/s
+    for (std::size_t i = 0; i < m_fuel.size(); ++i)
+        if (m_fuel[i] < 0) throw InputError(join(mp, "fuel_g_per_h"), "must not be negative, item " + std::to_string(i));
+    e.fuel_map = RowMap(m_speed, m_torque, m_fuel, mp, true);
+    const RowMap& map = e.fuel_map;
+    if (map.row_s(0) > e.idle_speed + 1e-9 || map.row_s(map.rows() - 1) < e.max_speed - 1e-9)
+        throw InputError(join(mp, "speed_rpm"), "must cover the full-load curve's speeds from idle to " +
+                                                    std::to_string(e.max_speed / kRpmToRadps) + " rpm");
+    for (std::size_t r = 0; r < map.rows(); ++r) {
+        const double w = map.row_s(r);
+        const double lo = map.x()[map.row_begin(r)];
+        const double hi = map.x()[map.row_begin(r) + map.row_size(r) - 1];
+        const double tf = e.full_load_torque(w), td = e.drag_torque(w);
+        const std::string at = " at " + std::to_string(w / kRpmToRadps) + " rpm";
+        if (hi < tf - 1e-6 * std::abs(tf) - 1e-6)
+            throw InputError(join(mp, "torque_nm"), "must reach the full-load torque " + std::to_string(tf) + " Nm" + at +
+                                                        ", reaches " + std::to_string(hi));
+        if (lo > td + 1e-6 * std::abs(td) + 1e-6)
+            throw InputError(join(mp, "torque_nm"), "must reach down to the drag torque " + std::to_string(td) + " Nm" +
+                                                        at + ", starts at " + std::to_string(lo));
+    }
+
+    const std::string wp = join(path, "whtc_correction");
+    if (j.contains("whtc_correction")) {
+        const json& w = object(j, path, "whtc_correction");
+        check_keys(w, wp, {"urban", "rural", "motorway"});
+        e.whtc_urban = positive(w, wp, "urban");
+        e.whtc_rural = positive(w, wp, "rural");
+        e.whtc_motorway = positive(w, wp, "motorway");
+        check_range(e.whtc_urban, join(wp, "urban"), 0.5, 2.0);
+        check_range(e.whtc_rural, join(wp, "rural"), 0.5, 2.0);
+        check_range(e.whtc_motorway, join(wp, "motorway"), 0.5, 2.0);
+    }
+    return e;
+}
+
+// Default thresholds (docs/model.md): normalised speeds n/n_rated placed at 20 % (down) and 55 %
+// (up) of the idle-to-rated band, then spread so that an upshift never lands below the next
+// gear's downshift threshold (no hunting).
+void default_shift_thresholds(Gearbox& g, const Engine& e) {
+    const double idle = e.idle_speed / e.rated_speed;
+    const double down = idle + 0.20 * (1 - idle);
+    const double up = idle + 0.55 * (1 - idle);
+    const std::size_t n = g.gears.size();
+    for (std::size_t i = 0; i < n; ++i) {
+        if (g.shift[i].downshift_threshold < 0) g.shift[i].downshift_threshold = i == 0 ? 0.0 : down;
+        if (g.shift[i].upshift_threshold < 0) {
+            double u = up;
+            if (i + 1 < n) {
+                const double step = g.gears[i].ratio() / g.gears[i + 1].ratio();
+                const double needed = (g.shift[i + 1].downshift_threshold < 0 ? down : g.shift[i + 1].downshift_threshold) + 0.05;
+                u = std::min(0.95, std::max(up, needed * step));
+            }
+            g.shift[i].upshift_threshold = u;
+        }
+    }
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+        const double landing = g.shift[i].upshift_threshold * g.gears[i + 1].ratio() / g.gears[i].ratio();
+        if (g.shift[i + 1].downshift_threshold > 0.95 * landing) g.shift[i + 1].downshift_threshold = 0.95 * landing;
+    }
+}
+
+Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
+    check_keys(j, path, {"gears", "torque_reserve", "skip_gear_torque_reserve", "shift_delay_s", "start_gear",
+                         "start_torque_reserve", "skip_gears", "model_name"});
+    Gearbox g;
+    const std::string gp = join(path, "gears");
+    if (!j.contains("gears")) throw InputError(gp, "missing");
+    const json& gears = j.at("gears");
+    if (!gears.is_array() || gears.empty()) throw InputError(gp, "must be a non-empty array");
+    double tmax = 0, tdrag = 0;
+    for (double t : e.full_load_torque.y()) tmax = std::max(tmax, t);
+    for (double t : e.drag_torque.y()) tdrag = std::min(tdrag, t);
+    for (std::size_t i = 0; i < gears.size(); ++i) {
+        const std::string p = gp + "[" + std::to_string(i) + "]";
+        const json& gj = gears[i];
+        if (!gj.is_object()) throw InputError(p, "must be an object");
+        check_keys(gj, p, {"ratio", "efficiency", "loss_map", "upshift_threshold", "downshift_threshold"});
+        const double ratio = positive(gj, p, "ratio");
+        if (i > 0 && !(ratio < g.gears.back().ratio()))
+            throw InputError(join(p, "ratio"), "gear ratios must decrease from gear 1 upwards");
+        g.gears.push_back(parse_stage(gj, p, ratio, tdrag, tmax));
+        GearShiftParameters s{number_or(gj, p, "upshift_threshold", -1), number_or(gj, p, "downshift_threshold", -1)};
+        if (gj.contains("upshift_threshold")) check_range(s.upshift_threshold, join(p, "upshift_threshold"), 0.0, 1.5);
+        if (gj.contains("downshift_threshold")) check_range(s.downshift_threshold, join(p, "downshift_threshold"), 0.0, 1.5);
+        if (s.upshift_threshold >= 0 && s.downshift_threshold >= 0 && s.downshift_threshold >= s.upshift_threshold)
+            throw InputError(join(p, "downshift_threshold"), "must be below upshift_threshold");
+        g.shift.push_back(s);
+    }
+    default_shift_thresholds(g, e);
+    g.torque_reserve = number_or(j, path, "torque_reserve", 0.2);
+    check_range(g.torque_reserve, join(path, "torque_reserve"), 0.0, 0.9);
+    g.skip_gear_torque_reserve = number_or(j, path, "skip_gear_torque_reserve", 0.35);
+    check_range(g.skip_gear_torque_reserve, join(path, "skip_gear_torque_reserve"), g.torque_reserve, 0.95);
+    g.start_torque_reserve = number_or(j, path, "start_torque_reserve", 0.2);
+    check_range(g.start_torque_reserve, join(path, "start_torque_reserve"), 0.0, 0.9);
+    g.shift_delay_s = number_or(j, path, "shift_delay_s", 2.0);
+    check_range(g.shift_delay_s, join(path, "shift_delay_s"), 0.0, 60.0);
+    if (j.contains("start_gear")) {
+        const json& sg = j.at("start_gear");
+        if (!sg.is_number_integer() || sg.get<long>() < 0 || sg.get<long>() > static_cast<long>(g.gears.size()))
+            throw InputError(join(path, "start_gear"), "must be 0 (automatic) or a gear number 1.." + std::to_string(g.gears.size()));
+        g.start_gear = sg.get<int>();
+    }
+    if (j.contains("skip_gears")) {
+        if (!j.at("skip_gears").is_boolean()) throw InputError(join(path, "skip_gears"), "must be true or false");
+        g.skip_gears = j.at("skip_gears").get<bool>();
+    }
+    return g;
+}
+
+Retarder parse_retarder(const json& parent, const std::string& path) {
+    Retarder r;
+    if (!parent.contains("retarder")) return r;
+    const std::string p = join(path, "retarder");
+    const json& j = object(parent, path, "retarder");
+    check_keys(j, p, {"type", "ratio", "loss_curve"});
+    const std::string type = text(j, p, "type");
+    if (type == "none") {
+        if (j.contains("loss_curve")) throw InputError(join(p, "loss_curve"), "given for a retarder of type none");
+        return r;
+    }
+    if (type == "gearbox_output") r.position = RetarderPosition::GearboxOutput;
+    else if (type == "gearbox_input") r.position = RetarderPosition::GearboxInput;
+    else throw InputError(join(p, "type"), "must be none, gearbox_output or gearbox_input, got \"" + type + "\"");
+    r.ratio = number_or(j, p, "ratio", 1.0);
+    if (!(r.ratio > 0)) throw InputError(join(p, "ratio"), "must be positive");
+    const std::string lp = join(p, "loss_curve");
+    const json& lc = object(j, p, "loss_curve");
+    check_keys(lc, lp, {"speed_rpm", "loss_torque_nm"});
+    auto speed = numbers(lc, lp, "speed_rpm", kRpmToRadps);
+    auto loss = numbers(lc, lp, "loss_torque_nm");
+    for (std::size_t i = 0; i < loss.size(); ++i)
+        if (loss[i] < 0) throw InputError(join(lp, "loss_torque_nm"), "must not be negative, item " + std::to_string(i));
+    r.loss_torque = Curve1D(speed, loss, join(lp, "speed_rpm"));
+    return r;
+}
+
+}  // namespace
+
+Vehicle load_vehicle_json(const std::string& json_text) {
+    json root;
+    try {
+        root = json::parse(json_text, nullptr, true, /*ignore_comments=*/false);
+    } catch (const json::parse_error& e) {
+        std::string what = e.what();
+        const auto pos = what.find("parse error");
+        throw InputError("vehicle file", "not valid JSON (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
+    }
+    if (!root.is_object()) throw InputError("vehicle file", "must be a JSON object");
+    check_keys(root, "", {"format", "format_version", "name", "description", "vehicle", "engine", "gearbox",
+                          "final_drive", "retarder", "auxiliaries", "source"});
+    if (text(root, "", "format") != "hes-vehicle") throw InputError("format", "must be \"hes-vehicle\"");
+    const double version = number(root, "", "format_version");
+    if (version != kFormatVersion)
+        throw InputError("format_version", "unsupported version " + std::to_string(version) + ", this tool reads 1");
+
+    Vehicle v;
+    v.name = root.contains("name") && root["name"].is_string() ? root["name"].get<std::string>() : "";
+    const json& vj = object(root, "", "vehicle");
+    check_keys(vj, "vehicle", {"category", "curb_mass_kg", "max_payload_kg", "payload_fraction", "passengers", "cda_m2",
+                               "rolling_resistance_coefficient", "tyre_free_radius_m", "tyre_dynamic_radius_m",
+                               "wheels_inertia_kgm2", "crosswind_correction"});
+    const std::string cat = text(vj, "vehicle", "category");
+    if (cat == "rigid_truck") v.category = VehicleCategory::RigidTruck;
+    else if (cat == "tractor") v.category = VehicleCategory::Tractor;
+    else if (cat == "bus") v.category = VehicleCategory::Bus;
+    else throw InputError("vehicle.category", "must be rigid_truck, tractor or bus, got \"" + cat + "\"");
+    v.curb_mass_kg = positive(vj, "vehicle", "curb_mass_kg");
+    v.max_payload_kg = number(vj, "vehicle", "max_payload_kg");
+    if (v.max_payload_kg < 0) throw InputError("vehicle.max_payload_kg", "must not be negative");
+    v.payload_fraction = number_or(vj, "vehicle", "payload_fraction", 0.5);
+    check_range(v.payload_fraction, "vehicle.payload_fraction", 0.0, 1.0);
+    if (vj.contains("passengers")) {
+        const json& pj = vj.at("passengers");
+        if (!pj.is_number_integer() || pj.get<long>() < 0 || pj.get<long>() > 1000)
+            throw InputError("vehicle.passengers", "must be a whole number in [0, 1000]");
+        v.passengers = pj.get<int>();
+    }
+    v.cda_m2 = positive(vj, "vehicle", "cda_m2");
+    check_range(v.cda_m2, "vehicle.cda_m2", 0.1, 30.0);
+    v.rolling_resistance_coefficient = positive(vj, "vehicle", "rolling_resistance_coefficient");
+    check_range(v.rolling_resistance_coefficient, "vehicle.rolling_resistance_coefficient", 1e-4, 0.1);
+    if (vj.contains("tyre_dynamic_radius_m")) {
+        v.wheel_radius_m = positive(vj, "vehicle", "tyre_dynamic_radius_m");
+        if (vj.contains("tyre_free_radius_m")) positive(vj, "vehicle", "tyre_free_radius_m");
+    } else if (vj.contains("tyre_free_radius_m")) {
+        v.wheel_radius_m = positive(vj, "vehicle", "tyre_free_radius_m") * 3.0 / 3.14159265358979323846;  // eq. 5
+    } else {
+        throw InputError("vehicle.tyre_dynamic_radius_m", "missing (give it or tyre_free_radius_m)");
+    }
+    check_range(v.wheel_radius_m, "vehicle.tyre_dynamic_radius_m", 0.1, 2.0);
+    v.wheels_inertia_kgm2 = number_or(vj, "vehicle", "wheels_inertia_kgm2", 0.0);
+    if (v.wheels_inertia_kgm2 < 0) throw InputError("vehicle.wheels_inertia_kgm2", "must not be negative");
+
+    v.crosswind_model = "vecto_declaration";
+    if (vj.contains("crosswind_correction")) {
+        const json& cw = vj.at("crosswind_correction");
+        if (cw.is_string()) {
+            v.crosswind_model = cw.get<std::string>();
+            if (v.crosswind_model != "vecto_declaration" && v.crosswind_model != "none")
+                throw InputError("vehicle.crosswind_correction", "must be \"vecto_declaration\", \"none\" or a table");
+        } else if (cw.is_object()) {
+            check_keys(cw, "vehicle.crosswind_correction", {"speed_kmh", "factor"});
+            auto s = numbers(cw, "vehicle.crosswind_correction", "speed_kmh", 1.0 / 3.6);
+            auto f = numbers(cw, "vehicle.crosswind_correction", "factor");
+            for (std::size_t i = 0; i < f.size(); ++i)
+                if (!(f[i] > 0)) throw InputError("vehicle.crosswind_correction.factor", "must be positive, item " + std::to_string(i));
+            v.crosswind_factor = Curve1D(s, f, "vehicle.crosswind_correction.speed_kmh");
+            v.crosswind_model = "table";
+        } else {
+            throw InputError("vehicle.crosswind_correction", "must be \"vecto_declaration\", \"none\" or a table");
+        }
+    }
+    if (v.crosswind_model == "vecto_declaration") v.crosswind_factor = vecto_crosswind_factor(v.category, v.cda_m2);
+    if (v.crosswind_model == "none") v.crosswind_factor = Curve1D({0.0, 1.0}, {1.0, 1.0}, "crosswind");
+
+    v.engine = parse_engine(object(root, "", "engine"), "engine");
+    v.gearbox = parse_gearbox(object(root, "", "gearbox"), "gearbox", v.engine);
+
+    const json& fd = object(root, "", "final_drive");
+    check_keys(fd, "final_drive", {"ratio", "efficiency", "loss_map", "model_name"});
+    double tmax = 0, tdrag = 0;
+    for (double t : v.engine.full_load_torque.y()) tmax = std::max(tmax, t);
+    for (double t : v.engine.drag_torque.y()) tdrag = std::min(tdrag, t);
+    const double r1 = v.gearbox.gears.front().ratio();
+    v.final_drive = parse_stage(fd, "final_drive", positive(fd, "final_drive", "ratio"), tdrag * r1, tmax * r1);
+    v.retarder = parse_retarder(root, "");
+
+    if (root.contains("auxiliaries")) {
+        const json& aj = object(root, "", "auxiliaries");
+        check_keys(aj, "auxiliaries", {"power_w"});
+        v.aux_power_w = number(aj, "auxiliaries", "power_w");
+        check_range(v.aux_power_w, "auxiliaries.power_w", 0.0, 0.5 * v.engine.max_power_w);
+    }
+    apply_loading(v, {});
+    return v;
+}
+
+void apply_loading(Vehicle& v, const LoadingOverride& o) {
+    if (o.payload_fraction >= 0) {
+        check_range(o.payload_fraction, "payload_fraction", 0.0, 1.0);
+        v.payload_fraction = o.payload_fraction;
+    }
+    if (o.passengers >= 0) v.passengers = o.passengers;
+    v.payload_kg = v.max_payload_kg * v.payload_fraction + kPassengerMassKg * v.passengers;
+    v.mass_kg = v.curb_mass_kg + v.payload_kg;
+}
+
+Vehicle load_vehicle_file(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError("vehicle file", "cannot open \"" + path + "\"");
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return load_vehicle_json(ss.str());
+}
+
+const char* to_string(VehicleCategory c) {
+    switch (c) {
+        case VehicleCategory::RigidTruck: return "rigid_truck";
+        case VehicleCategory::Tractor: return "tractor";
+        case VehicleCategory::Bus: return "bus";
+    }
+    return "?";
+}
+const char* to_string(FuelType f) { return f == FuelType::Diesel ? "diesel" : "cng"; }
+const char* to_string(RetarderPosition p) {
+    switch (p) {
+        case RetarderPosition::None: return "none";
+        case RetarderPosition::GearboxOutput: return "gearbox_output";
+        case RetarderPosition::GearboxInput: return "gearbox_input";
+    }
+    return "?";
+}
+
+}  // namespace hes

@@ -26,6 +26,9 @@ PYBIND11_MODULE(_core, m) {
     });
 
     m.def("version", &hes::version);
+    m.def(
+        "raise_input_error", [](const std::string& field, const std::string& reason) { throw hes::InputError(field, reason); },
+        "Raises hes.InputError from Python-side checks, so every input error has one type and shape.");
     m.def("sha256_hex", [](py::bytes b) { return hes::sha256_hex(std::string(b)); });
     m.def("default_vehicle_json", [] { return py::bytes(hes::default_vehicle_json()); });
     m.def("default_cycle_csv", [] { return py::bytes(hes::default_cycle_csv()); });

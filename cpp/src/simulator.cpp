@@ -175,6 +175,20 @@ public:
         return 1;
     }
 
+    // First gear when the cycle begins in motion: the highest gear that runs the engine above its
+    // downshift threshold with the torque reserve (VECTO initialises a moving vehicle alike).
+    int moving_gear(double v0, double v1, double dt, double grade) {
+        if (gb_.start_gear > 0) return gb_.start_gear;
+        for (int g = gears(); g > 1; --g) {
+            const OperatingPoint q = s_.solve(v0, v1, dt, grade, g);
+            if (q.clutch == kClutchEngaged && q.feasible &&
+                q.gearbox_input_speed >= gb_.shift[g - 1].downshift_threshold * v_.engine.rated_speed &&
+                q.engine_torque <= (1 - gb_.torque_reserve) * q.full_load)
+                return g;
+        }
+        return 1;
+    }
+
     // Gear for this step given the point in the current gear; may return `current` unchanged.
     int decide(const OperatingPoint& now, double v0, double v1, double dt, double grade, double since_shift) {
         const int g = now.gear;
@@ -321,7 +335,7 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         } else {
             const bool launching = gear == 0;
             if (launching) {
-                gear = shifter.launch_gear(grade);
+                gear = v > 0 ? shifter.moving_gear(v, v1, dt, grade) : shifter.launch_gear(grade);
                 last_shift_s = t0;
             }
             op = solver.solve(v, v1, dt, grade, gear);

@@ -1,0 +1,54 @@
+"""The `hes` command line. `hes run` takes the options of `hes_cli` and calls the same C++ run, so
+the files and numbers are identical."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import _core
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    def error(self, message):  # one line and exit 2, like every other input error
+        sys.stderr.write(f"hes: error: {message}\n")
+        sys.exit(2)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _OneLineParser(prog="hes", description="HES heavy-duty vehicle CO2 simulator")
+    p.add_argument("--version", action="version", version=f"hes {_core.version()}")
+    sub = p.add_subparsers(dest="command", parser_class=_OneLineParser)
+    run = sub.add_parser("run", help="simulate one vehicle over one driving cycle")
+    run.add_argument("vehicle", nargs="?", default="", help="vehicle file (JSON); default: the embedded generic 6.3 l truck")
+    run.add_argument("--cycle", default="", help="cycle file (CSV); default: the embedded demonstration cycle")
+    run.add_argument("--out", default="", help="directory for summary.json and steps.csv")
+    run.add_argument("--payload-fraction", type=float, default=-1.0, help="payload as a fraction of the maximum (0..1)")
+    run.add_argument("--passengers", type=int, default=-1, help="number of passengers at 65 kg each")
+    run.add_argument("--no-steps", action="store_true", help="summary only: no per-step table")
+    run.add_argument("--quiet", action="store_true", help="do not print the summary")
+    return p
+
+
+def _run(args) -> int:
+    out = _core.run_files(args.vehicle, args.cycle, args.payload_fraction, args.passengers, not args.no_steps)
+    if args.out:
+        out.write(args.out)
+    if not args.quiet:
+        sys.stdout.write(out.summary_text())
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _run(args)
+        _parser().print_help()
+        return 2
+    except _core.InputError as e:
+        sys.stderr.write(f"hes: error: {e}\n")
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""hes.simulate: defaults, hand-checked physics, loading, cycles from Python data, bad input."""
+import json
+import math
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import hes
+
+G, RHO = 9.81, 1.188
+
+
+def test_default_run_has_summary_phases_and_steps():
+    r = hes.simulate()
+    s = r.summary
+    assert s["steps"] == 1800 and len(r.steps) == 1800
+    assert list(r.phases) == ["urban", "rural", "motorway"]
+    assert math.isclose(sum(p["distance_km"] for p in r.phases.values()), s["distance_km"], rel_tol=1e-12)
+    assert math.isclose(sum(p["co2_g"] for p in r.phases.values()), s["co2_g"], rel_tol=1e-12)
+    # Diesel carbon balance and eq. 20.
+    assert math.isclose(s["co2_g"], 3.146 * s["fuel_g"], rel_tol=1e-12)
+    assert math.isclose(s["fuel_economy_km_per_l"], 707 / (0.273 * s["co2_g_per_km"]), rel_tol=1e-12)
+    assert math.isclose(s["fuel_l_per_100km"] * s["fuel_economy_km_per_l"], 100, rel_tol=1e-12)
+    assert s["co2_g_per_tkm"] == pytest.approx(s["co2_g_per_km"] / 2.5)  # 50 % of 5 t payload
+    for column in ("time_s", "target_speed_kmh", "speed_kmh", "acceleration_mps2", "grade_percent", "gear",
+                   "engine_speed_rpm", "engine_torque_nm", "full_load_torque_nm", "air_drag_kw", "brake_kw",
+                   "engine_kw", "fuel_rate_g_per_s", "co2_rate_g_per_s"):
+        assert column in r.steps.columns
+    assert r.steps["phase"].iloc[0] == "urban" and r.steps["phase"].iloc[-1] == "motorway"
+    assert r.document["tool"]["version"] == hes.__version__
+
+
+def test_energy_ledger_closes():
+    r = hes.simulate()
+    e = r.summary["energy_kwh"]
+    terms = ["air_drag", "rolling_resistance", "grade", "acceleration", "wheel_inertia", "brake", "axle_loss",
+             "retarder_loss", "gearbox_loss", "clutch_loss", "engine_inertia", "auxiliaries"]
+    assert abs(e["engine"] - sum(e[t] for t in terms)) <= 1e-6 * e["engine_positive"]
+    assert abs(e["ledger_residual"]) <= 1e-9 * e["engine_positive"]
+    powers = r.steps[[t + "_kw" for t in terms]].sum(axis=1)
+    np.testing.assert_allclose(powers, r.steps["engine_kw"], rtol=1e-9, atol=1e-9)
+    # Integrating the per-step table gives the summary.
+    kwh = (r.steps["engine_kw"] * r.steps["step_duration_s"]).sum() / 3600
+    assert kwh == pytest.approx(e["engine"], rel=1e-12)
+
+
+def test_constant_speed_flat_within_0p1_percent_of_hand_calculation(data_dir):
+    """Small test vehicle at 60 km/h: road load, efficiencies, aux and the bilinear fuel map by hand."""
+    spec = json.loads((data_dir / "small_vehicle.json").read_text())
+    spec["vehicle"]["crosswind_correction"] = "none"  # k = 1 in eq. 3
+    v = 60 / 3.6
+    cycle = pd.DataFrame({"time_s": np.arange(0, 601.0), "speed_kmh": np.full(601, 60.0)})
+    r = hes.simulate(spec, cycle)
+    veh = spec["vehicle"]
+    m = veh["curb_mass_kg"] + 0.5 * veh["max_payload_kg"]
+    radius = veh["tyre_dynamic_radius_m"]
+    force = veh["rolling_resistance_coefficient"] * m * G + 0.5 * RHO * veh["cda_m2"] * v * v
+    gear = int(r.steps["gear"].iloc[-1])
+    assert (r.steps["gear"] == gear).all(), "a steady cruise must not shift"
+    gear_spec = spec["gearbox"]["gears"][gear - 1]
+    fd = spec["final_drive"]
+    w_engine = v / radius * fd["ratio"] * gear_spec["ratio"]
+    t_engine = (force * radius / (fd["ratio"] * fd["efficiency"]) / (gear_spec["ratio"] * gear_spec["efficiency"])
+                + spec["auxiliaries"]["power_w"] / w_engine)
+    n_rpm = w_engine * 30 / math.pi
+    fuel_g_per_h = 500 + 0.2 * n_rpm + 0.020944 * n_rpm * t_engine  # the map is exactly bilinear
+    co2_by_hand = fuel_g_per_h / 3600 * 3.146 / (v / 1000)
+    assert r.summary["co2_g_per_km"] == pytest.approx(co2_by_hand, rel=1e-3)
+    assert r.summary["distance_km"] == pytest.approx(v * 600 / 1000, rel=1e-12)
+
+
+def test_loading_overrides_and_passengers():
+    full = hes.simulate(payload_fraction=1.0, record_steps=False)
+    empty = hes.simulate(payload_fraction=0.0, record_steps=False)
+    assert full.document["vehicle"]["mass_kg"] == 5800 + 5000
+    assert empty.document["vehicle"]["mass_kg"] == 5800
+    assert full.summary["co2_g_per_km"] > empty.summary["co2_g_per_km"]
+    assert empty.summary["co2_g_per_tkm"] is None  # no payload: g/tkm undefined
+    assert full.steps is None
+    bus = hes.simulate(payload_fraction=0.0, passengers=20, record_steps=False)
+    assert bus.document["vehicle"]["mass_kg"] == 5800 + 20 * 65
+
+
+def test_dataframe_cycle_equals_the_csv_file(tmp_path):
+    text = hes.default_cycle_text()
+    path = tmp_path / "c.csv"
+    path.write_text(text)
+    frame = pd.read_csv(path, comment="#")
+    a = hes.simulate(cycle=path)
+    b = hes.simulate(cycle=frame)
+    assert a.summary == b.summary
+    assert a.document["inputs"][1]["sha256"] == hes._core.sha256_hex(text.encode())
+
+
+def test_altitude_cycle_climbs():
+    t = np.arange(0, 301.0)
+    speed = np.minimum(t * 2, 50.0)
+    flat = hes.simulate(cycle={"time_s": t, "speed_kmh": speed})
+    climb = hes.simulate(cycle={"time_s": t, "speed_kmh": speed, "altitude_m": np.cumsum(speed / 3.6) * 0.03})
+    assert climb.summary["energy_kwh"]["grade"] > 0
+    assert climb.summary["co2_g_per_km"] > flat.summary["co2_g_per_km"]
+
+
+def test_deterministic_and_thread_safe():
+    first = hes.simulate(record_steps=False).summary
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(lambda _: hes.simulate(record_steps=False).summary, range(6)))
+    assert all(r == first for r in results)
+
+
+def test_bad_files_raise_input_error_naming_the_field(data_dir):
+    bad = sorted((data_dir / "bad").iterdir())
+    assert len(bad) >= 10
+    for path in bad:
+        field = path.name.split("__")[0]
+        kwargs = {"cycle": path} if path.suffix == ".csv" else {"vehicle": path}
+        with pytest.raises(hes.InputError) as err:
+            hes.simulate(**kwargs)
+        assert err.value.field.startswith(field), (path.name, str(err.value))
+        assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"vehicle": 42}, "vehicle"),
+    ({"vehicle": "/nonexistent/truck.json"}, "vehicle file"),
+    ({"vehicle": "{broken"}, "vehicle file"),
+    ({"cycle": {"time_s": [0, 1]}}, "cycle.speed_kmh"),
+    ({"cycle": {"time_s": [0, 1], "speed_kmh": ["a", "b"]}}, "cycle.speed_kmh"),
+    ({"cycle": {"time_s": [0, 1, 2], "speed_kmh": [0, 1]}}, "cycle.speed_kmh"),
+    ({"payload_fraction": 2.0}, "payload_fraction"),
+    ({"passengers": -3}, "passengers"),
+    ({"whtc_weights": (1, 1, 1)}, "whtc_weights"),
+])
+def test_bad_arguments(kwargs, field):
+    with pytest.raises(hes.InputError) as err:
+        hes.simulate(**kwargs)
+    assert err.value.field == field
+    assert isinstance(err.value, ValueError)

@@ -1,0 +1,73 @@
+"""Both command lines: same options, same files to the last digit, exit 2 with one line on bad input."""
+import json
+import subprocess
+
+import pytest
+
+import hes
+
+
+def run(command, *args):
+    return subprocess.run([command, *map(str, args)], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("extra", [[], ["tests/data/small_vehicle.json", "--cycle", "cycles/hes_demo_3phase.csv",
+                                         "--payload-fraction", "1", "--passengers", "2"]])
+def test_hes_run_and_hes_cli_write_identical_files(tmp_path, repo, hes_command, hes_cli_command, extra):
+    extra = [str(repo / a) if a.endswith((".json", ".csv")) else a for a in extra]
+    a, b = tmp_path / "python", tmp_path / "cpp"
+    pa = run(hes_command, "run", *extra, "--out", a)
+    pb = run(hes_cli_command, "run", *extra, "--out", b)
+    assert pa.returncode == 0 and pb.returncode == 0, (pa.stderr, pb.stderr)
+    assert pa.stdout == pb.stdout
+    for name in ("summary.json", "steps.csv"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    doc = json.loads((a / "summary.json").read_text())
+    assert doc["tool"] == {"name": "hes", "version": hes.__version__}
+    if extra:
+        assert doc["inputs"][0]["sha256"] == hes._core.sha256_hex((repo / "tests/data/small_vehicle.json").read_bytes())
+        assert doc["vehicle"]["mass_kg"] == 6000 + 4000 + 2 * 65
+    # The API gives the same numbers as the files.
+    api = hes.simulate(*(extra[:1] or [None]), cycle=extra[2] if extra else None,
+                       payload_fraction=1.0 if extra else None, passengers=2 if extra else None)
+    assert api.summary == doc["summary"]
+
+
+def test_default_run_prints_a_summary(hes_command):
+    p = run(hes_command, "run")
+    assert p.returncode == 0
+    assert "CO2" in p.stdout and "urban" in p.stdout and "motorway" in p.stdout
+
+
+def test_no_steps_writes_only_the_summary(tmp_path, hes_cli_command):
+    p = run(hes_cli_command, "run", "--no-steps", "--quiet", "--out", tmp_path)
+    assert p.returncode == 0 and p.stdout == ""
+    assert (tmp_path / "summary.json").exists() and not (tmp_path / "steps.csv").exists()
+
+
+def test_bad_input_exits_2_with_one_line_naming_the_field(data_dir, hes_command, hes_cli_command):
+    for path in sorted((data_dir / "bad").iterdir()):
+        field = path.name.split("__")[0]
+        args = ["run", "--cycle", path] if path.suffix == ".csv" else ["run", path]
+        for command in (hes_command, hes_cli_command):
+            p = run(command, *args, "--quiet")
+            assert p.returncode == 2, (command, path.name, p.stderr)
+            lines = p.stderr.strip().splitlines()
+            assert len(lines) == 1 and field in lines[0], (command, path.name, p.stderr)
+
+
+@pytest.mark.parametrize("args", [["run", "--payload-fraction", "abc"], ["run", "--payload-fraction", "3"],
+                                  ["run", "--bogus"], ["run", "/nonexistent.json"], ["run", "--cycle", "/nope.csv"]])
+def test_bad_options_exit_2(args, hes_command, hes_cli_command):
+    for command in (hes_command, hes_cli_command):
+        p = run(command, *args)
+        assert p.returncode == 2, (command, args, p.stderr)
+        assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def test_versions_agree(repo, hes_cli_command):
+    import re
+    pyproject = re.search(r'^version = "([^"]+)"', (repo / "pyproject.toml").read_text(), re.M).group(1)
+    cmake = re.search(r"project\(hes VERSION ([0-9.]+)", (repo / "CMakeLists.txt").read_text()).group(1)
+    assert pyproject == cmake == hes.__version__
+    assert run(hes_cli_command, "--version").stdout.strip() == f"hes {hes.__version__}"

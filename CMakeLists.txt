@@ -95,6 +95,11 @@ else()
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hes)
 endif()
 
+if(NOT SKBUILD)
+  add_executable(hes_bench benchmarks/bench_core.cpp)
+  target_link_libraries(hes_bench PRIVATE hes::core)
+endif()
+
 if(HES_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests/cpp)

@@ -1,6 +1,7 @@
 // hes._core: the thin pybind11 layer over the C++ core. Validation and every number come from
 // C++; Python only moves data in and out.
 #include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
@@ -8,6 +9,14 @@
 #include "hes/run.hpp"
 
 namespace py = pybind11;
+
+namespace {
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+std::vector<double> to_vector(const DoubleArray& a) {
+    if (a.ndim() != 1) throw hes::InputError("cycle", "columns must be one-dimensional");
+    return std::vector<double>(a.data(), a.data() + a.size());
+}
+}  // namespace
 
 PYBIND11_MODULE(_core, m) {
     m.doc() = "HES simulation core (C++)";
@@ -56,9 +65,9 @@ PYBIND11_MODULE(_core, m) {
     m.def("parse_cycle_csv", &hes::parse_cycle_csv, py::arg("text"), py::arg("source") = "cycle");
     m.def(
         "build_cycle",
-        [](std::vector<double> t, std::vector<double> v, std::vector<double> grade, std::vector<double> altitude,
+        [](const DoubleArray& t, const DoubleArray& v, const DoubleArray& grade, const DoubleArray& altitude,
            std::vector<std::string> phase, const std::string& source) {
-            hes::CycleColumns c{std::move(t), std::move(v), std::move(grade), std::move(altitude), std::move(phase)};
+            hes::CycleColumns c{to_vector(t), to_vector(v), to_vector(grade), to_vector(altitude), std::move(phase)};
             return hes::build_cycle(c, source);
         },
         py::arg("time_s"), py::arg("speed_kmh"), py::arg("grade_percent"), py::arg("altitude_m"), py::arg("phase"),

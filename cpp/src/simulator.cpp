@@ -26,6 +26,15 @@ struct OperatingPoint {
     bool feasible = true;  // within full load and engine speed limits
 };
 
+// sin and cos of the road angle, computed once per step rather than in every solve.
+struct Slope {
+    double sin = 0, cos = 1;
+    explicit Slope(double rise_over_run) {
+        const double theta = std::atan(rise_over_run);
+        sin = std::sin(theta), cos = std::cos(theta);
+    }
+};
+
 struct Cursors {
     std::size_t full_load = 0, drag = 0, crosswind = 0, retarder = 0;
     RowMapCursor fuel, final_drive;
@@ -49,16 +58,15 @@ public:
         return op;
     }
 
-    OperatingPoint solve(double v0, double v1, double dt, double grade, int gear) {
+    OperatingPoint solve(double v0, double v1, double dt, const Slope& grade, int gear) {
         const double vm = 0.5 * (v0 + v1);
         if (vm <= 0) return standstill();
         const double a = (v1 - v0) / dt;
         const double m = v_.mass_kg;
-        const double theta = std::atan(grade);
-        const double f_roll = v_.rolling_resistance_coefficient * m * kGravity * std::cos(theta);
+        const double f_roll = v_.rolling_resistance_coefficient * m * kGravity * grade.cos;
         const double k = v_.crosswind_factor(vm, cur_.crosswind);
         const double f_air = 0.5 * kAirDensity * v_.cda_m2 * k * vm * vm;
-        const double f_grade = m * kGravity * std::sin(theta);
+        const double f_grade = m * kGravity * grade.sin;
         const double f_acc = m * a;
         const double r = v_.wheel_radius_m;
         const double w_wheel = vm / r, alpha_wheel = a / r;
@@ -164,7 +172,7 @@ public:
     // Gear engaged when the vehicle drives off: the highest gear that, at a reference launch
     // (2 m/s, 0.6 m/s2, actual grade), turns the engine above idle and above the gear's
     // downshift threshold with the start torque reserve (after VECTO's start-gear rule).
-    int launch_gear(double grade) {
+    int launch_gear(const Slope& grade) {
         if (gb_.start_gear > 0) return gb_.start_gear;
         for (int g = gears(); g > 1; --g) {
             const OperatingPoint q = s_.solve(1.7, 2.3, 1.0, grade, g);
@@ -177,7 +185,7 @@ public:
 
     // First gear when the cycle begins in motion: the highest gear that runs the engine above its
     // downshift threshold with the torque reserve (VECTO initialises a moving vehicle alike).
-    int moving_gear(double v0, double v1, double dt, double grade) {
+    int moving_gear(double v0, double v1, double dt, const Slope& grade) {
         if (gb_.start_gear > 0) return gb_.start_gear;
         for (int g = gears(); g > 1; --g) {
             const OperatingPoint q = s_.solve(v0, v1, dt, grade, g);
@@ -190,7 +198,7 @@ public:
     }
 
     // Gear for this step given the point in the current gear; may return `current` unchanged.
-    int decide(const OperatingPoint& now, double v0, double v1, double dt, double grade, double since_shift) {
+    int decide(const OperatingPoint& now, double v0, double v1, double dt, const Slope& grade, double since_shift) {
         const int g = now.gear;
         const Engine& e = v_.engine;
         if (now.gearbox_input_speed > e.max_speed) {  // emergency upshift, no delay
@@ -225,7 +233,7 @@ public:
     }
 
     // The nearest gear (current first, then lower, then higher) where the engine can deliver.
-    int feasible_gear(double v0, double v1, double dt, double grade, int preferred, OperatingPoint& out) {
+    int feasible_gear(double v0, double v1, double dt, const Slope& grade, int preferred, OperatingPoint& out) {
         out = s_.solve(v0, v1, dt, grade, preferred);
         if (out.feasible) return preferred;
         for (int h = preferred - 1; h >= 1; --h) {
@@ -240,7 +248,7 @@ public:
     }
 
 private:
-    bool upshift_ok(double v0, double v1, double dt, double grade, int g, double reserve) {
+    bool upshift_ok(double v0, double v1, double dt, const Slope& grade, int g, double reserve) {
         const OperatingPoint q = s_.solve(v0, v1, dt, grade, g);
         if (q.clutch != kClutchEngaged || !q.feasible) return false;
         if (q.gearbox_input_speed / v_.engine.rated_speed < gb_.shift[g - 1].downshift_threshold) return false;
@@ -325,7 +333,7 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
     for (std::size_t k = 0; k < n; ++k) {
         const double t0 = cycle.time_s[k], dt = cycle.time_s[k + 1] - t0;
         const double target = cycle.speed_mps[k + 1];
-        const double grade = cycle.grade[k];
+        const Slope grade(cycle.grade[k]);
         double v1 = target;
         OperatingPoint op;
         bool shifted = false;
@@ -388,7 +396,7 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
             row(kTargetSpeed) = target * 3.6;
             row(kSpeed) = v1 * 3.6;
             row(kAcceleration_) = (v1 - v) / dt;
-            row(kGradePercent) = grade * 100;
+            row(kGradePercent) = cycle.grade[k] * 100;
             row(kPhase) = phase;
             row(kGear) = op.gear;
             row(kClutchState) = op.clutch;

@@ -1,6 +1,7 @@
 """The Python API: hand inputs to the C++ core, wrap its results. No model code lives here."""
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -73,18 +74,22 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
 
         def numbers(name):
             if name not in columns:
-                return []
+                return np.empty(0)
             try:
-                return np.asarray(columns[name], dtype=float).tolist()
+                return np.ascontiguousarray(columns[name], dtype=np.float64)
             except (TypeError, ValueError):
                 _core.raise_input_error(f"cycle.{name}", "must hold numbers")
 
-        phase = [str(p) for p in columns["phase"]] if "phase" in columns else []
-        built = _core.build_cycle(numbers("time_s"), numbers("speed_kmh"), numbers("grade_percent"),
-                                  numbers("altitude_m"), phase, "cycle")
-        digest_text = json.dumps({k: (numbers(k) if k != "phase" else phase) for k in columns}).encode()
+        arrays = {k: numbers(k) for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m")}
+        phase = np.asarray(columns["phase"], dtype=object).astype(str).tolist() if "phase" in columns else []
+        built = _core.build_cycle(*arrays.values(), phase, "cycle")
+        # Digest of exactly what was simulated: each column's name and float64 bytes, then the phases.
+        digest = hashlib.sha256()
+        for name, values in arrays.items():
+            digest.update(name.encode() + b"\0" + values.tobytes())
+        digest.update("\0".join(phase).encode())
         kind = "dataframe" if isinstance(cycle, pd.DataFrame) else "dict"
-        return built, ("cycle", f"python:{kind}", _core.sha256_hex(digest_text))
+        return built, ("cycle", f"python:{kind}", digest.hexdigest())
     _core.raise_input_error("cycle", f"must be a path, a DataFrame or a dict, got {type(cycle).__name__}")
 
 
@@ -111,12 +116,17 @@ def _result(output) -> Result:
     steps = None
     array = output.steps
     if array.size:
-        steps = pd.DataFrame(array, columns=output.step_columns)
-        for name in _INT_COLUMNS:
-            steps[name] = steps[name].astype(np.int64)
         names = list(output.phase_names)
-        codes = steps["phase"].astype(np.int64).to_numpy()
-        steps["phase"] = pd.Categorical.from_codes(codes, categories=names) if names else pd.Categorical([None] * len(codes))
+        columns = {}
+        for i, name in enumerate(output.step_columns):
+            column = array[:, i]
+            if name in _INT_COLUMNS:
+                column = column.astype(np.int64)
+            elif name == "phase":
+                codes = column.astype(np.int64)
+                column = pd.Categorical.from_codes(codes, categories=names) if names else pd.Categorical([None] * len(codes))
+            columns[name] = column
+        steps = pd.DataFrame(columns)
     return Result(summary=document["summary"], phases=document["phases"], steps=steps, document=document, _output=output)
 
 

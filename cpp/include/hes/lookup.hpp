@@ -3,6 +3,7 @@
 // immutable so one vehicle can be simulated from several threads at once.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -10,7 +11,18 @@
 namespace hes {
 
 // Index i with a[i] <= x < a[i+1], clamped to [0, n-2]; tries the hint and its neighbours first.
-std::size_t find_bracket(const double* a, std::size_t n, double x, std::size_t& hint);
+// Inline: it runs several times per simulation step.
+inline std::size_t find_bracket(const double* a, std::size_t n, double x, std::size_t& hint) {
+    const std::size_t last = n - 2;
+    const std::size_t i = hint > last ? last : hint;
+    if (a[i] <= x && x < a[i + 1]) return hint = i;
+    if (i < last && a[i + 1] <= x && x < a[i + 2]) return hint = i + 1;
+    if (i > 0 && a[i - 1] <= x && x < a[i]) return hint = i - 1;
+    if (x < a[1]) return hint = 0;
+    if (x >= a[last]) return hint = last;
+    const double* p = std::upper_bound(a + 1, a + last + 1, x);  // a[1] <= x < a[last]
+    return hint = static_cast<std::size_t>(p - a) - 1;
+}
 
 // Piecewise-linear y(x) on strictly increasing x; outside the range the end values are held.
 class Curve1D {
@@ -19,7 +31,13 @@ public:
     // Checks the axis (finite, strictly increasing, >= 2 points); errors name `field`.
     Curve1D(std::vector<double> x, std::vector<double> y, const std::string& field);
 
-    double operator()(double x, std::size_t& cursor) const;
+    double operator()(double x, std::size_t& cursor) const {
+        const std::size_t n = x_.size();
+        if (x <= x_[0]) return y_[0];
+        if (x >= x_[n - 1]) return y_[n - 1];
+        const std::size_t i = find_bracket(x_.data(), n, x, cursor);
+        return y_[i] + (x - x_[i]) / (x_[i + 1] - x_[i]) * (y_[i + 1] - y_[i]);
+    }
     double operator()(double x) const {
         std::size_t c = 0;
         return (*this)(x, c);
@@ -50,7 +68,17 @@ public:
     RowMap(const std::vector<double>& s, const std::vector<double>& x, const std::vector<double>& z,
            const std::string& field, bool extrapolate_x);
 
-    double operator()(double s, double x, RowMapCursor& cursor) const;
+    double operator()(double s, double x, RowMapCursor& c) const {
+        const std::size_t nr = row_s_.size();
+        if (s <= row_s_[0]) return row_value(0, x, c.col_lo);
+        if (s >= row_s_[nr - 1]) return row_value(nr - 1, x, c.col_hi);
+        const std::size_t prev = c.row;
+        const std::size_t r = find_bracket(row_s_.data(), nr, s, c.row);
+        if (r != prev) c.col_lo = c.col_hi = 0;  // column hints belong to the old rows
+        const double z0 = row_value(r, x, c.col_lo);
+        const double z1 = row_value(r + 1, x, c.col_hi);
+        return z0 + (s - row_s_[r]) / (row_s_[r + 1] - row_s_[r]) * (z1 - z0);
+    }
     double operator()(double s, double x) const {
         RowMapCursor c;
         return (*this)(s, x, c);
@@ -64,7 +92,18 @@ public:
     const std::vector<double>& z() const { return z_; }
     bool empty() const { return row_s_.empty(); }
     // Linear interpolation within row r at x.
-    double row_value(std::size_t r, double x, std::size_t& col) const;
+    double row_value(std::size_t r, double xq, std::size_t& col) const {
+        const std::size_t b = row_begin_[r];
+        const std::size_t n = row_begin_[r + 1] - b;
+        const double* xr = x_.data() + b;
+        const double* zr = z_.data() + b;
+        if (!extrapolate_x_) {
+            if (xq <= xr[0]) return zr[0];
+            if (xq >= xr[n - 1]) return zr[n - 1];
+        }
+        const std::size_t i = find_bracket(xr, n, xq, col);
+        return zr[i] + (xq - xr[i]) / (xr[i + 1] - xr[i]) * (zr[i + 1] - zr[i]);
+    }
 
 private:
     std::vector<double> row_s_;

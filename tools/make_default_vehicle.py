@@ -8,9 +8,9 @@ its source or reasoning; docs/default-vehicle.md explains them in full.
 
 Sources used for levels (no third-party data file is copied; all curves and maps are generated
 here from simple physical models):
-  * the HES paper (/work/shared/seeds/000_0288a6bd9870a15c.txt), sections 2.2-2.4, Table 1;
+  * the HES paper (../shared/seeds/000_0288a6bd9870a15c.txt), sections 2.2-2.4, Table 1;
   * VECTO 3.0.1 example data and declaration tables, as summarised in
-    /work/shared/docs/vecto-model-notes.md (loss-map levels, aux powers, inertia formula);
+    ../shared/docs/vecto-model-notes.md (loss-map levels, aux powers, inertia formula);
   * general engineering knowledge of turbocharged heavy-duty diesels and truck drivelines.
 
 The script is deterministic (no randomness, fixed grids, fixed rounding). Run it from anywhere:

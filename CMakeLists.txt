@@ -49,6 +49,7 @@ add_library(hes_core STATIC
   cpp/src/simulator.cpp
   cpp/src/run.cpp
   cpp/src/sha256.cpp
+  cpp/src/triangulation.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_data.cpp)
 add_library(hes::core ALIAS hes_core)
 set_target_properties(hes_core PROPERTIES EXPORT_NAME core OUTPUT_NAME hes_core)

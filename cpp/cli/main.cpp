@@ -22,11 +22,18 @@ int main(int argc, char** argv) {
     bool no_steps = false, quiet = false;
     double payload_fraction = -1;
     int passengers = -1;
+    std::string model = "paper";
+    std::vector<std::string> model_options;
+    std::vector<double> whtc_weights;
     app.add_option("vehicle", rq.vehicle_path, "vehicle file (JSON); default: the embedded generic 6.3 l truck");
     app.add_option("--cycle", rq.cycle_path, "cycle file (CSV); default: the embedded demonstration cycle");
     app.add_option("--out", out_dir, "directory for summary.json and steps.csv");
     app.add_option("--payload-fraction", payload_fraction, "payload as a fraction of the maximum payload (0..1)");
     app.add_option("--passengers", passengers, "number of passengers at 65 kg each");
+    app.add_option("--model", model, "model preset: paper (the HES paper, default) or vecto (VECTO 3.0.1 parity)");
+    app.add_option("--option", model_options, "model option KEY=VALUE over the preset (repeatable), e.g. fuel_map=bilinear");
+    app.add_option("--whtc-weights", whtc_weights, "WHTC weights urban rural motorway (sum 1) for steps outside named phases")
+        ->expected(3);
     app.add_flag("--no-steps", no_steps, "summary only: do not record or write the per-step table");
     app.add_flag("--quiet", quiet, "do not print the summary");
     app.add_flag_callback("--version", [] { std::printf("hes %s\n", hes::version()); std::exit(0); }, "print the version");
@@ -42,6 +49,15 @@ int main(int argc, char** argv) {
         rq.loading.payload_fraction = payload_fraction;
         rq.loading.passengers = passengers;
         rq.options.record_steps = !no_steps;
+        std::vector<std::pair<std::string, std::string>> overrides;
+        for (const std::string& kv : model_options) {
+            const auto eq = kv.find('=');
+            if (eq == std::string::npos) throw hes::InputError("option", "must be KEY=VALUE, got \"" + kv + "\"");
+            overrides.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+        }
+        hes::set_model(rq.options, model, overrides);
+        if (!whtc_weights.empty()) hes::set_whtc_weights(rq.options, whtc_weights[0], whtc_weights[1], whtc_weights[2]);
+
         const hes::RunOutput out = hes::run(rq);
         if (!out_dir.empty()) hes::write_outputs(out_dir, out);
         if (!quiet) std::fputs(hes::summary_text(out).c_str(), stdout);

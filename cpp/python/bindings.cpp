@@ -66,12 +66,12 @@ PYBIND11_MODULE(_core, m) {
     m.def(
         "build_cycle",
         [](const DoubleArray& t, const DoubleArray& v, const DoubleArray& grade, const DoubleArray& altitude,
-           std::vector<std::string> phase, const std::string& source) {
-            hes::CycleColumns c{to_vector(t), to_vector(v), to_vector(grade), to_vector(altitude), std::move(phase)};
+           std::vector<std::string> phase, const std::string& source, const DoubleArray& gear) {
+            hes::CycleColumns c{to_vector(t), to_vector(v), to_vector(grade), to_vector(altitude), std::move(phase), to_vector(gear)};
             return hes::build_cycle(c, source);
         },
         py::arg("time_s"), py::arg("speed_kmh"), py::arg("grade_percent"), py::arg("altitude_m"), py::arg("phase"),
-        py::arg("source") = "cycle");
+        py::arg("source") = "cycle", py::arg("gear") = DoubleArray(0));
 
     py::class_<hes::RunOutput>(m, "RunOutput")
         .def("summary_json", &hes::summary_json)
@@ -89,30 +89,39 @@ PYBIND11_MODULE(_core, m) {
     m.def(
         "run_loaded",
         [](const hes::Vehicle& vehicle, const hes::Cycle& cycle, const std::vector<std::tuple<std::string, std::string, std::string>>& inputs,
-           double payload_fraction, int passengers, bool record_steps, std::tuple<double, double, double> whtc) {
+           double payload_fraction, int passengers, bool record_steps, std::tuple<double, double, double> whtc,
+           const std::string& model, const std::vector<std::pair<std::string, std::string>>& model_options) {
             std::vector<hes::InputRecord> records;
             for (const auto& [role, source, sha] : inputs) records.push_back({role, source, sha});
             hes::Options o;
             o.record_steps = record_steps;
-            std::tie(o.whtc_weight_urban, o.whtc_weight_rural, o.whtc_weight_motorway) = whtc;
+            hes::set_whtc_weights(o, std::get<0>(whtc), std::get<1>(whtc), std::get<2>(whtc));
+            hes::set_model(o, model, model_options);
             py::gil_scoped_release release;  // the simulation touches no Python object
             return hes::run_loaded(vehicle, cycle, std::move(records), {payload_fraction, passengers}, o);
         },
         py::arg("vehicle"), py::arg("cycle"), py::arg("inputs"), py::arg("payload_fraction") = -1.0,
         py::arg("passengers") = -1, py::arg("record_steps") = true,
-        py::arg("whtc_weights") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3));
+        py::arg("whtc_weights") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3), py::arg("model") = "paper",
+        py::arg("model_options") = std::vector<std::pair<std::string, std::string>>{});
     m.def(
         "run_files",
         [](const std::string& vehicle_path, const std::string& cycle_path, double payload_fraction, int passengers,
-           bool record_steps) {
+           bool record_steps, const std::string& model, const std::vector<std::pair<std::string, std::string>>& model_options,
+           const std::vector<double>& whtc) {
             hes::RunRequest rq;
             rq.vehicle_path = vehicle_path;
             rq.cycle_path = cycle_path;
             rq.loading = {payload_fraction, passengers};
             rq.options.record_steps = record_steps;
+            hes::set_model(rq.options, model, model_options);
+            if (whtc.size() == 3) hes::set_whtc_weights(rq.options, whtc[0], whtc[1], whtc[2]);
+            else if (!whtc.empty()) throw hes::InputError("whtc_weights", "needs three weights: urban rural motorway");
             py::gil_scoped_release release;
             return hes::run(rq);
         },
         py::arg("vehicle_path") = "", py::arg("cycle_path") = "", py::arg("payload_fraction") = -1.0,
-        py::arg("passengers") = -1, py::arg("record_steps") = true);
+        py::arg("passengers") = -1, py::arg("record_steps") = true, py::arg("model") = "paper",
+        py::arg("model_options") = std::vector<std::pair<std::string, std::string>>{},
+        py::arg("whtc_weights") = std::vector<double>{});
 }

@@ -44,6 +44,14 @@ double GearStage::output_torque(double w_in, double t_in, RowMapCursor& c) const
     return (t_in - std::max(0.0, loss_by_input_(w_in, t_in, c))) * ratio_;
 }
 
+double vecto_rolling_resistance(const std::vector<Axle>& axles, double mass_kg) {
+    constexpr double beta = 0.9;
+    double rrc = 0;
+    for (const Axle& a : axles)
+        rrc += a.load_share * a.rrc_iso * std::pow(a.load_share * mass_kg * kGravity / (a.tyres * a.fz_iso_n), beta - 1);
+    return rrc;
+}
+
 Curve1D vecto_crosswind_factor(VehicleCategory category, double cda0) {
     // Delta CdA(beta) = a1 b + a2 b^2 + a3 b^3 [m2], beta in degrees; VECTO's declaration
     // parameter sets chosen by vehicle category as VECTO 3.0.1 does (vecto-model-notes 3.3).

@@ -41,6 +41,7 @@ Cycle build_cycle(const CycleColumns& c, const std::string& source) {
     if (!c.grade_percent.empty() && c.grade_percent.size() != n) throw err("grade_percent", "length differs from time_s");
     if (!c.altitude_m.empty() && c.altitude_m.size() != n) throw err("altitude_m", "length differs from time_s");
     if (!c.phase.empty() && c.phase.size() != n) throw err("phase", "length differs from time_s");
+    if (!c.gear.empty() && c.gear.size() != n) throw err("gear", "length differs from time_s");
 
     Cycle cy;
     cy.time_s = c.time_s;
@@ -62,6 +63,11 @@ Cycle build_cycle(const CycleColumns& c, const std::string& source) {
             cy.grade[i] = g / 100.0;
         }
         if (!c.altitude_m.empty() && !std::isfinite(c.altitude_m[i])) throw err("altitude_m", "not finite" + row);
+        if (!c.gear.empty()) {
+            const double g = c.gear[i];
+            if (!(g >= 0 && g <= 32 && g == std::floor(g))) throw err("gear", "must be a whole number in [0, 32]" + row);
+            cy.gear.push_back(static_cast<int>(g));
+        }
         if (!c.phase.empty()) {
             const std::string& p = c.phase[i];
             if (p.empty()) throw err("phase", "empty label" + row);
@@ -98,7 +104,7 @@ Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
     std::string line;
     std::vector<std::string> header;
     CycleColumns c;
-    int col_t = -1, col_v = -1, col_g = -1, col_h = -1, col_p = -1;
+    int col_t = -1, col_v = -1, col_g = -1, col_h = -1, col_p = -1, col_gear = -1;
     std::size_t line_no = 0;
     while (std::getline(in, line)) {
         ++line_no;
@@ -113,10 +119,10 @@ Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
             for (std::size_t k = 0; k < header.size(); ++k) {
                 const std::string& h = header[k];
                 int* slot = h == "time_s" ? &col_t : h == "speed_kmh" ? &col_v : h == "grade_percent" ? &col_g
-                          : h == "altitude_m" ? &col_h : h == "phase" ? &col_p : nullptr;
+                          : h == "altitude_m" ? &col_h : h == "phase" ? &col_p : h == "gear" ? &col_gear : nullptr;
                 if (!slot)
                     throw InputError(source, "unknown column \"" + h +
-                                                 "\" (accepted: time_s, speed_kmh, grade_percent or altitude_m, phase)" + at);
+                                                 "\" (accepted: time_s, speed_kmh, grade_percent or altitude_m, phase, gear)" + at);
                 if (*slot >= 0) throw InputError(source + "." + h, "column appears twice" + at);
                 *slot = static_cast<int>(k);
             }
@@ -142,6 +148,7 @@ Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
         if (col_g >= 0) c.grade_percent.push_back(num(col_g));
         if (col_h >= 0) c.altitude_m.push_back(num(col_h));
         if (col_p >= 0) c.phase.push_back(cells[col_p]);
+        if (col_gear >= 0) c.gear.push_back(num(col_gear));
     }
     if (header.empty()) throw InputError(source, "no header line (expected time_s,speed_kmh,...)");
     return build_cycle(c, source);

@@ -65,6 +65,10 @@ json summary_object(const Summary& s, const RunOutput& out) {
                           {"distance_km", s.reduced_speed_distance_km},
                           {"max_deficit_kmh", s.max_speed_deficit_kmh}};
     j["gear_shifts"] = s.gear_shifts;
+    if (s.phase.empty()) {
+        j["fuel_map_outside_steps"] = s.fuel_map_outside_steps;
+        j["full_load_exceeded_steps"] = s.full_load_exceeded_steps;
+    }
     return j;
 }
 
@@ -114,6 +118,9 @@ std::string summary_json(const RunOutput& out) {
                     {"whtc_weights_without_phase",
                      {{"urban", r.options.whtc_weight_urban}, {"rural", r.options.whtc_weight_rural},
                       {"motorway", r.options.whtc_weight_motorway}}}};
+    json model = json::object();
+    for (const auto& [key, value] : describe(r.options.model)) model[key] = value;
+    j["options"]["model"] = model;
     j["vehicle"] = {{"name", v.name},
                     {"category", to_string(v.category)},
                     {"fuel", to_string(v.engine.fuel)},
@@ -122,6 +129,8 @@ std::string summary_json(const RunOutput& out) {
                     {"mass_kg", v.mass_kg},
                     {"wheel_radius_m", v.wheel_radius_m},
                     {"crosswind_correction", v.crosswind_model},
+                    {"rolling_resistance_coefficient", r.rolling_resistance_coefficient},
+                    {"engine_inertia_kgm2", r.engine_inertia_kgm2},
                     {"rated_speed_rpm", v.engine.rated_speed * 30.0 / 3.14159265358979323846},
                     {"max_power_kw", v.engine.max_power_w * 1e-3},
                     {"gears", v.gearbox.gears.size()},

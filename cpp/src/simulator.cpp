@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
 
 #include "hes/error.hpp"
+#include "hes/triangulation.hpp"
 
 namespace hes {
 
@@ -13,8 +17,8 @@ constexpr double kRadpsToRpm = 30.0 / 3.14159265358979323846;
 constexpr double kSpeedTolerance = 1e-6;  // m/s; below it a deficit is round-off
 constexpr int kSpeedSearchIterations = 40;
 
-// Everything known about one step in one gear. Powers are step means at the mean speed, so the
-// ledger closes exactly: p_engine = sum(p).
+// Everything known about one step in one gear. Powers are step means (at the mean speed, or at
+// the end speed with the VECTO step scheme), so the ledger closes exactly: p_engine = sum(p).
 struct OperatingPoint {
     int gear = 0;
     int clutch = kClutchOpen;
@@ -35,65 +39,154 @@ struct Slope {
     }
 };
 
+// VECTO's inverse loss-map lookup (notes 4.3): points (w_in, T_out) -> T_in triangulated per
+// stage; no loss outside the map.
+struct TriangulatedStage {
+    TriangulatedMap input_by_output;
+    mutable std::size_t cursor = 0;
+};
+
+TriangulatedStage triangulate_stage(const GearStage& g, const std::string& field) {
+    TriangulatedStage t;
+    const RowMap& m = g.loss_map();
+    std::vector<double> w, t_out, t_in;
+    for (std::size_t r = 0; r < m.rows(); ++r)
+        for (std::size_t i = m.row_begin(r); i < m.row_begin(r) + m.row_size(r); ++i) {
+            w.push_back(m.row_s(r));
+            t_out.push_back((m.x()[i] - m.z()[i]) * g.ratio());
+            t_in.push_back(m.x()[i]);
+        }
+    t.input_by_output = TriangulatedMap(w, t_out, t_in, field);
+    return t;
+}
+
 struct Cursors {
-    std::size_t full_load = 0, drag = 0, crosswind = 0, retarder = 0;
+    std::size_t full_load = 0, drag = 0, crosswind = 0, retarder = 0, fuel_tri = 0;
     RowMapCursor fuel, final_drive;
     std::vector<RowMapCursor> gears;
 };
 
 class StepSolver {
 public:
-    StepSolver(const Vehicle& v) : v_(v), e_(v.engine) { cur_.gears.resize(v.gearbox.gears.size()); }
+    StepSolver(const Vehicle& v, const ModelOptions& o) : v_(v), e_(v.engine), o_(o) {
+        cur_.gears.resize(v.gearbox.gears.size());
+        crr_ = v.rolling_resistance_coefficient;
+        if (o.rolling_resistance == RollingResistanceModel::VectoAxles) {
+            if (v.axles.empty()) throw InputError("vehicle.axles", "needed by the model option rolling_resistance=vecto_axles");
+            crr_ = vecto_rolling_resistance(v.axles, v.mass_kg);
+        }
+        inertia_ = o.engine_inertia == EngineInertiaModel::Vecto ? 1.3 + 0.41 + 0.27 * e_.displacement_m3 * 1e3 : e_.inertia_kgm2;
+        if (o.loss_maps == MapLookup::VectoTriangulated) {
+            if (v.final_drive.has_loss_map()) fd_tri_ = std::make_unique<TriangulatedStage>(triangulate_stage(v.final_drive, "final_drive.loss_map"));
+            for (std::size_t i = 0; i < v.gearbox.gears.size(); ++i)
+                gear_tri_.push_back(v.gearbox.gears[i].has_loss_map()
+                                        ? std::make_unique<TriangulatedStage>(triangulate_stage(
+                                              v.gearbox.gears[i], "gearbox.gears[" + std::to_string(i) + "].loss_map"))
+                                        : nullptr);
+        }
+        if (o.fuel_map == MapLookup::VectoTriangulated) {
+            // VECTO triangulates (torque [Nm], speed [rpm]) raw: the units shape the triangles.
+            const RowMap& m = e_.fuel_map;
+            std::vector<double> t, n, f;
+            for (std::size_t r = 0; r < m.rows(); ++r)
+                for (std::size_t i = m.row_begin(r); i < m.row_begin(r) + m.row_size(r); ++i)
+                    t.push_back(m.x()[i]), n.push_back(m.row_s(r) * kRadpsToRpm), f.push_back(m.z()[i]);
+            fuel_tri_ = TriangulatedMap(t, n, f, "engine.fuel_map");
+        }
+        const double rated = e_.rated_speed, idle = e_.idle_speed;
+        vecto_clutch_k_ = 0.03 / ((idle + 0.03 * (rated - idle)) / rated);
+        previous_engine_speed_ = idle;
+    }
+
+    double rolling_resistance_coefficient() const { return crr_; }
+    double engine_inertia() const { return inertia_; }
+    int fuel_map_outside_steps() const { return fuel_outside_; }
+    // The VECTO step scheme takes the engine's inertia power from consecutive end speeds.
+    void set_previous_engine_speed(double w) { previous_engine_speed_ = w; }
 
     // Engine at idle carrying the auxiliaries only, vehicle at rest.
     OperatingPoint standstill() {
         OperatingPoint op;
         op.engine_speed = e_.idle_speed;
         op.engine_torque = v_.aux_power_w / e_.idle_speed;
+        if (o_.step == StepScheme::VectoEndOfStep) add_vecto_inertia(op, 0.0);
         op.full_load = e_.full_load_torque(e_.idle_speed, cur_.full_load);
         op.drag = e_.drag_torque(e_.idle_speed, cur_.drag);
         op.p[kAuxiliaries] = v_.aux_power_w;
-        op.p_engine = v_.aux_power_w;
+        op.p_engine = op.engine_torque * op.engine_speed;
         op.feasible = op.engine_torque <= op.full_load;
         return op;
     }
 
+    // gear 0 while moving: neutral (an imposed gear sequence's traction interruption).
     OperatingPoint solve(double v0, double v1, double dt, const Slope& grade, int gear) {
         const double vm = 0.5 * (v0 + v1);
         if (vm <= 0) return standstill();
         const double a = (v1 - v0) / dt;
+        const bool vecto_step = o_.step == StepScheme::VectoEndOfStep;
+        const double v_drive = vecto_step ? v1 : vm;  // the speed the driveline turns at
         const double m = v_.mass_kg;
-        const double f_roll = v_.rolling_resistance_coefficient * m * kGravity * grade.cos;
-        const double k = v_.crosswind_factor(vm, cur_.crosswind);
-        const double f_air = 0.5 * kAirDensity * v_.cda_m2 * k * vm * vm;
+        const double f_roll = crr_ * m * kGravity * grade.cos;
+        double k = v_.crosswind_factor(vm, cur_.crosswind);
+        if (o_.air_drag == AirDragModel::Vecto) k = extrapolated_crosswind(vm, k);
+        double f_air = 0.5 * kAirDensity * v_.cda_m2 * k * vm * vm;
+        if (o_.air_drag == AirDragModel::Vecto && std::abs(v1 - v0) > 1e-12)  // exact mean power for linear v(t)
+            f_air = 0.5 * kAirDensity * v_.cda_m2 * k * (v1 * v1 * v1 * v1 - v0 * v0 * v0 * v0) / (4 * a * dt) / vm;
         const double f_grade = m * kGravity * grade.sin;
         const double f_acc = m * a;
         const double r = v_.wheel_radius_m;
-        const double w_wheel = vm / r, alpha_wheel = a / r;
+        const double w_wheel = v_drive / r, alpha_wheel = a / r;
         const double t_wheel_required = r * (f_acc + f_roll + f_air + f_grade) + v_.wheels_inertia_kgm2 * alpha_wheel;
-
-        const GearStage& fd = v_.final_drive;
-        const GearStage& gb = v_.gearbox.gears[gear - 1];
-        RowMapCursor& gcur = cur_.gears[gear - 1];
-        const double w_fd_in = w_wheel * fd.ratio();
-        const double w_gb_in = w_fd_in * gb.ratio();
-        const double t_ret_out = retarder_torque(RetarderPosition::GearboxOutput, w_fd_in);
-        const double t_ret_in = retarder_torque(RetarderPosition::GearboxInput, w_gb_in);
-
-        // Backward from the wheel to the clutch.
-        double t_fd_in = fd.input_torque(w_fd_in, t_wheel_required, cur_.final_drive);
-        double t_gb_out = t_fd_in + t_ret_out;
-        double t_gb_in = gb.input_torque(w_gb_in, t_gb_out, gcur);
-        double t_clutch = t_gb_in + t_ret_in;
 
         OperatingPoint op;
         op.gear = gear;
+        op.p[kAirDrag] = f_air * v_drive;
+        op.p[kRollingResistance] = f_roll * v_drive;
+        op.p[kGrade] = f_grade * v_drive;
+        op.p[kAcceleration] = f_acc * v_drive;
+        op.p[kWheelInertia] = v_.wheels_inertia_kgm2 * alpha_wheel * w_wheel;
+        op.p[kAuxiliaries] = v_.aux_power_w;
+
+        const GearStage& fd = v_.final_drive;
+        const double w_fd_in = w_wheel * fd.ratio();
+        const double t_ret_out = retarder_torque(RetarderPosition::GearboxOutput, w_fd_in);
+        if (gear == 0) return neutral(op, w_wheel, w_fd_in, t_wheel_required, t_ret_out);
+
+        const GearStage& gb = v_.gearbox.gears[gear - 1];
+        const double w_gb_in = w_fd_in * gb.ratio();
+        const double t_ret_in = retarder_torque(RetarderPosition::GearboxInput, w_gb_in);
+        const double alpha_gb_in = alpha_wheel * fd.ratio() * gb.ratio();
+        const double t_gb_inertia = o_.gearbox_inertia_kgm2 * alpha_gb_in;
+
+        // Backward from the wheel to the clutch.
+        double t_fd_in = stage_input(fd, fd_tri_.get(), w_fd_in, t_wheel_required, cur_.final_drive);
+        double t_gb_out = t_fd_in + t_ret_out;
+        double t_gb_in = stage_input(gb, gear_tri_.empty() ? nullptr : gear_tri_[gear - 1].get(), w_gb_in, t_gb_out, cur_.gears[gear - 1]);
+        double t_clutch = t_gb_in + t_ret_in + t_gb_inertia;  // driveline side of the clutch
         op.gearbox_input_speed = w_gb_in;
+
+        // Clutch: engine speed and the factor from driveline to engine-side torque.
+        double torque_factor = 1.0;
         double alpha_engine = 0;
-        if (w_gb_in >= e_.idle_speed) {
+        if (o_.clutch == ClutchModel::Vecto) {
+            const double n_norm = (w_gb_in - e_.idle_speed) / (e_.rated_speed - e_.idle_speed);
+            if (w_gb_in <= 1e-9) {
+                op.clutch = kClutchOpen;
+                op.engine_speed = e_.idle_speed;
+            } else if (n_norm < 0.03) {  // VECTO slips at a speed just above idle, conserving power
+                op.clutch = kClutchSlipping;
+                op.engine_speed = vecto_clutch_k_ * std::max(e_.idle_speed, w_gb_in) / e_.rated_speed *
+                                      (e_.rated_speed - e_.idle_speed) + e_.idle_speed;
+                torque_factor = w_gb_in / op.engine_speed;
+            } else {
+                op.clutch = kClutchEngaged;
+                op.engine_speed = w_gb_in;
+                alpha_engine = alpha_gb_in;
+            }
+        } else if (w_gb_in >= e_.idle_speed) {
             op.clutch = kClutchEngaged;
             op.engine_speed = w_gb_in;
-            alpha_engine = alpha_wheel * fd.ratio() * gb.ratio();
+            alpha_engine = alpha_gb_in;
         } else {
             // Below idle the clutch slips (launch) while the driveline needs torque, else opens.
             op.clutch = t_clutch > 0 ? kClutchSlipping : kClutchOpen;
@@ -101,45 +194,43 @@ public:
         }
         const double w_e = op.engine_speed;
         const double t_aux = v_.aux_power_w / w_e;
-        const double t_inertia = e_.inertia_kgm2 * alpha_engine;
+        const double t_inertia = vecto_step ? inertia_ * (w_e * w_e - previous_engine_speed_ * previous_engine_speed_) / (2 * dt) / w_e
+                                            : inertia_ * alpha_engine;
         op.full_load = w_e > e_.max_speed * (1 + 1e-12) ? 0.0 : e_.full_load_torque(w_e, cur_.full_load);
         op.drag = e_.drag_torque(w_e, cur_.drag);
 
         double t_brake = 0;
         bool forward = false;
+        double t_engine_side = t_clutch * torque_factor;
         if (op.clutch == kClutchOpen) {
-            t_clutch = 0;
+            t_clutch = t_engine_side = 0;
             forward = true;
-        } else if (t_clutch + t_inertia + t_aux < op.drag) {
+        } else if (t_engine_side + t_inertia + t_aux < op.drag) {
             // The engine motors on its drag curve without fuel; the brakes take the rest.
-            t_clutch = op.drag - t_inertia - t_aux;
+            t_engine_side = op.drag - t_inertia - t_aux;
+            t_clutch = t_engine_side / torque_factor;
             op.fuel_cut = true;
             forward = true;
         }
         double t_fd_out = t_wheel_required;
         if (forward) {
-            t_gb_in = t_clutch - t_ret_in;
-            t_gb_out = gb.output_torque(w_gb_in, t_gb_in, gcur);
+            t_gb_in = t_clutch - t_ret_in - t_gb_inertia;
+            t_gb_out = stage_output(gb, gear_tri_.empty() ? nullptr : gear_tri_[gear - 1].get(), w_gb_in, t_gb_in, cur_.gears[gear - 1]);
             t_fd_in = t_gb_out - t_ret_out;
-            t_fd_out = fd.output_torque(w_fd_in, t_fd_in, cur_.final_drive);
+            t_fd_out = stage_output(fd, fd_tri_.get(), w_fd_in, t_fd_in, cur_.final_drive);
             t_brake = std::max(0.0, t_fd_out - t_wheel_required);
             t_fd_out = t_wheel_required + t_brake;
         }
         op.clutch_torque = t_clutch;
-        op.engine_torque = t_clutch + t_inertia + t_aux;
+        op.engine_torque = t_engine_side + t_inertia + t_aux;
 
-        op.p[kAirDrag] = f_air * vm;
-        op.p[kRollingResistance] = f_roll * vm;
-        op.p[kGrade] = f_grade * vm;
-        op.p[kAcceleration] = f_acc * vm;
-        op.p[kWheelInertia] = v_.wheels_inertia_kgm2 * alpha_wheel * w_wheel;
         op.p[kBrake] = t_brake * w_wheel;
         op.p[kAxleLoss] = t_fd_in * w_fd_in - t_fd_out * w_wheel;
         op.p[kRetarderLoss] = t_ret_out * w_fd_in + t_ret_in * w_gb_in;
         op.p[kGearboxLoss] = t_gb_in * w_gb_in - t_gb_out * w_fd_in;
-        op.p[kClutchLoss] = t_clutch * (w_e - w_gb_in);
+        op.p[kGearboxInertia] = t_gb_inertia * w_gb_in;
+        op.p[kClutchLoss] = t_engine_side * w_e - t_clutch * w_gb_in;
         op.p[kEngineInertia] = t_inertia * w_e;
-        op.p[kAuxiliaries] = v_.aux_power_w;
         op.p_engine = op.engine_torque * w_e;
         op.feasible = op.engine_torque <= op.full_load * (1 + 1e-12) && w_e <= e_.max_speed * (1 + 1e-12);
         return op;
@@ -147,19 +238,92 @@ public:
 
     double fuel_rate(const OperatingPoint& op) {  // kg/s from the map, before WHTC
         if (op.fuel_cut) return 0.0;
+        if (!fuel_tri_.empty()) {
+            const double f = fuel_tri_(op.engine_torque, op.engine_speed * kRadpsToRpm, cur_.fuel_tri);
+            if (std::isfinite(f)) return std::max(0.0, f);
+            ++fuel_outside_;  // outside the hull: VECTO would give NaN; keep the bilinear value
+        }
         return std::max(0.0, e_.fuel_map(op.engine_speed, op.engine_torque, cur_.fuel));
     }
 
 private:
+    OperatingPoint& neutral(OperatingPoint& op, double w_wheel, double w_fd_in, double t_wheel_required, double t_ret_out) {
+        // No torque through the gearbox: the axle and an output-side retarder still turn with the
+        // wheels; the brakes absorb any surplus, and a deficit is booked as traction shortfall.
+        const GearStage& fd = v_.final_drive;
+        const double t_fd_in = -t_ret_out;
+        const double t_fd_out = stage_output(fd, fd_tri_.get(), w_fd_in, t_fd_in, cur_.final_drive);
+        const double surplus = t_fd_out - t_wheel_required;
+        op.clutch = kClutchOpen;
+        op.p[kBrake] = std::max(0.0, surplus) * w_wheel;
+        op.p[kTractionShortfall] = std::min(0.0, surplus) * w_wheel;
+        op.p[kAxleLoss] = t_fd_in * w_fd_in - t_fd_out * w_wheel;
+        op.p[kRetarderLoss] = t_ret_out * w_fd_in;
+        // The engine holds its speed on the auxiliaries (VECTO's idle controller at first).
+        op.engine_speed = o_.step == StepScheme::VectoEndOfStep ? std::max(e_.idle_speed, previous_engine_speed_) : e_.idle_speed;
+        op.engine_torque = v_.aux_power_w / op.engine_speed;
+        op.full_load = e_.full_load_torque(op.engine_speed, cur_.full_load);
+        op.drag = e_.drag_torque(op.engine_speed, cur_.drag);
+        op.p_engine = v_.aux_power_w;
+        op.feasible = true;
+        return op;
+    }
+
+    void add_vecto_inertia(OperatingPoint& op, double) {
+        // At rest the engine returns to idle; the energy of that change is the inertia term.
+        const double w = op.engine_speed;
+        op.p[kEngineInertia] = inertia_ * (w * w - previous_engine_speed_ * previous_engine_speed_) / (2 * step_dt_);
+        op.engine_torque += op.p[kEngineInertia] / w;
+    }
+
+    double extrapolated_crosswind(double v, double held) const {
+        const auto& x = v_.crosswind_factor.x();
+        const auto& y = v_.crosswind_factor.y();
+        const std::size_t n = x.size();
+        if (v <= x[n - 1] || n < 2) return held;
+        return y[n - 1] + (v - x[n - 1]) * (y[n - 1] - y[n - 2]) / (x[n - 1] - x[n - 2]);
+    }
+
+    double stage_input(const GearStage& g, const TriangulatedStage* tri, double w_in, double t_out, RowMapCursor& c) {
+        if (!tri) return g.input_torque(w_in, t_out, c);
+        const double t_in = tri->input_by_output(w_in, t_out, tri->cursor);
+        const double lossless = t_out / g.ratio();
+        return std::isfinite(t_in) ? std::max(t_in, lossless) : lossless;  // 3.0.1: no loss outside the map
+    }
+
+    // Forward through a stage: the inverse of stage_input (secant iteration for the triangulated
+    // lookup, which VECTO only defines backwards).
+    double stage_output(const GearStage& g, const TriangulatedStage* tri, double w_in, double t_in, RowMapCursor& c) {
+        double t_out = g.output_torque(w_in, t_in, c);
+        if (!tri) return t_out;
+        double x0 = t_out, f0 = stage_input(g, tri, w_in, x0, c) - t_in;
+        double x1 = x0 - f0 * g.ratio(), f1 = stage_input(g, tri, w_in, x1, c) - t_in;
+        for (int it = 0; it < 20 && std::abs(f1) > 1e-9 * (1 + std::abs(t_in)) && f1 != f0; ++it) {
+            const double x2 = x1 - f1 * (x1 - x0) / (f1 - f0);
+            x0 = x1, f0 = f1, x1 = x2, f1 = stage_input(g, tri, w_in, x1, c) - t_in;
+        }
+        return x1;
+    }
+
     double retarder_torque(RetarderPosition where, double shaft_speed) {
         const Retarder& rt = v_.retarder;
         if (rt.position != where) return 0.0;
         return rt.ratio * rt.loss_torque(rt.ratio * shaft_speed, cur_.retarder);
     }
 
+public:
+    double step_dt_ = 1.0;  // current step length, for the standstill inertia term
+
+private:
     const Vehicle& v_;
     const Engine& e_;
+    const ModelOptions& o_;
     Cursors cur_;
+    double crr_ = 0, inertia_ = 0, vecto_clutch_k_ = 0, previous_engine_speed_ = 0;
+    std::unique_ptr<TriangulatedStage> fd_tri_;
+    std::vector<std::unique_ptr<TriangulatedStage>> gear_tri_;
+    TriangulatedMap fuel_tri_;
+    int fuel_outside_ = 0;
 };
 
 // The HES shift rules (paper 2.2.2.4) with the launch and emergency cases around them.
@@ -261,9 +425,10 @@ private:
 };
 
 double whtc_factor(const Engine& e, const Options& o, const std::string& phase) {
-    if (phase == "urban") return e.whtc_urban;
-    if (phase == "rural") return e.whtc_rural;
-    if (phase == "motorway") return e.whtc_motorway;
+    const bool by_phase = o.model.whtc == WhtcWeighting::ByPhase;
+    if (by_phase && phase == "urban") return e.whtc_urban;
+    if (by_phase && phase == "rural") return e.whtc_rural;
+    if (by_phase && phase == "motorway") return e.whtc_motorway;
     return o.whtc_weight_urban * e.whtc_urban + o.whtc_weight_rural * e.whtc_rural + o.whtc_weight_motorway * e.whtc_motorway;
 }
 
@@ -322,9 +487,20 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
     }
     const double default_factor = whtc_factor(vehicle.engine, options, "");
 
-    StepSolver solver(vehicle);
+    const bool imposed = options.model.impose_gears && !cycle.gear.empty();
+    if (imposed)
+        for (std::size_t k = 0; k < n; ++k)
+            if (cycle.gear[k] > static_cast<int>(vehicle.gearbox.gears.size()))
+                throw InputError("cycle.gear", "gear " + std::to_string(cycle.gear[k]) + " exceeds the gearbox's " +
+                                                   std::to_string(vehicle.gearbox.gears.size()) + " gears, row " + std::to_string(k + 1));
+    StepSolver solver(vehicle, options.model);
     ShiftController shifter(vehicle, solver);
+    res.rolling_resistance_coefficient = solver.rolling_resistance_coefficient();
+    res.engine_inertia_kgm2 = solver.engine_inertia();
     const Engine& eng = vehicle.engine;
+    // CO2 per kg of fuel and whether it counts fuel before (VECTO 3.0.1) or after the WHTC correction.
+    const bool co2_from_map = options.model.co2 == Co2Basis::Vecto301;
+    const double co2_per_fuel = options.model.co2 == Co2Basis::Paper ? eng.co2_per_fuel : 3.16;
     double v = cycle.speed_mps[0];
     double distance_m = 0;
     int gear = 0;  // 0: no gear engaged (at rest)
@@ -337,9 +513,17 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         double v1 = target;
         OperatingPoint op;
         bool shifted = false;
+        solver.step_dt_ = dt;
         if (v <= 0 && v1 <= 0) {
             op = solver.standstill();
             gear = 0;
+        } else if (imposed) {
+            // The cycle's gear sequence replaces the shift strategy, and the speed trace is kept.
+            const int g = cycle.gear[k];
+            op = solver.solve(v, v1, dt, grade, g);
+            if (!op.feasible) res.total.full_load_exceeded_steps += 1;
+            shifted = g != 0 && gear != 0 && g != gear;
+            if (g != 0) gear = g;
         } else {
             const bool launching = gear == 0;
             if (launching) {
@@ -383,7 +567,8 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         const double cf = phase >= 0 ? phase_factor[phase] : default_factor;
         const double fuel_map_rate = solver.fuel_rate(op);
         const double fuel_rate = fuel_map_rate * cf;
-        const double co2_rate = fuel_rate * eng.co2_per_fuel;
+        const double co2_rate = (co2_from_map ? fuel_map_rate : fuel_rate) * co2_per_fuel;
+        solver.set_previous_engine_speed(op.engine_speed);
         const double deficit = target - v1;
         accumulate(res.total, op, dt, step_distance, deficit, fuel_map_rate * dt, fuel_rate * dt, co2_rate * dt, shifted);
         if (phase >= 0)
@@ -417,14 +602,117 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         s.mean_speed_kmh = s.duration_s > 0 ? s.distance_km / (s.duration_s / 3600.0) : 0.0;
     };
     finish(res.total);
+    res.total.fuel_map_outside_steps = solver.fuel_map_outside_steps();
     for (auto& p : res.phases) finish(p);
     return res;
+}
+
+namespace {
+
+template <class E>
+struct Choice {
+    const char* name;
+    E value;
+};
+
+template <class E, std::size_t N>
+void choose(E& out, const std::string& key, const std::string& value, const Choice<E> (&choices)[N]) {
+    std::string names;
+    for (const auto& c : choices) {
+        if (value == c.name) {
+            out = c.value;
+            return;
+        }
+        names += std::string(names.empty() ? "" : ", ") + c.name;
+    }
+    throw InputError("model." + key, "must be one of " + names + ", got \"" + value + "\"");
+}
+
+template <class E, std::size_t N>
+const char* name_of(E value, const Choice<E> (&choices)[N]) {
+    for (const auto& c : choices)
+        if (c.value == value) return c.name;
+    return "?";
+}
+
+const Choice<RollingResistanceModel> kRolling[] = {{"paper", RollingResistanceModel::Paper}, {"vecto_axles", RollingResistanceModel::VectoAxles}};
+const Choice<AirDragModel> kAir[] = {{"paper", AirDragModel::Paper}, {"vecto", AirDragModel::Vecto}};
+const Choice<EngineInertiaModel> kInertia[] = {{"file", EngineInertiaModel::File}, {"vecto", EngineInertiaModel::Vecto}};
+const Choice<MapLookup> kLookup[] = {{"bilinear", MapLookup::Bilinear}, {"vecto_triangulated", MapLookup::VectoTriangulated}};
+const Choice<Co2Basis> kCo2[] = {{"paper", Co2Basis::Paper}, {"vecto_3.0.1", Co2Basis::Vecto301}, {"vecto_2.2", Co2Basis::Vecto22}};
+const Choice<StepScheme> kStep[] = {{"mean_speed", StepScheme::MeanSpeed}, {"vecto_end_of_step", StepScheme::VectoEndOfStep}};
+const Choice<ClutchModel> kClutch[] = {{"paper", ClutchModel::Paper}, {"vecto", ClutchModel::Vecto}};
+const Choice<WhtcWeighting> kWhtc[] = {{"by_phase", WhtcWeighting::ByPhase}, {"weights", WhtcWeighting::Weights}};
+const Choice<bool> kBool[] = {{"true", true}, {"false", false}};
+
+}  // namespace
+
+ModelOptions model_preset(const std::string& name) {
+    ModelOptions m;
+    if (name == "paper") return m;
+    if (name != "vecto") throw InputError("model", "must be paper or vecto, got \"" + name + "\"");
+    m.rolling_resistance = RollingResistanceModel::VectoAxles;
+    m.air_drag = AirDragModel::Vecto;
+    m.engine_inertia = EngineInertiaModel::Vecto;
+    m.loss_maps = MapLookup::VectoTriangulated;
+    m.fuel_map = MapLookup::VectoTriangulated;
+    m.co2 = Co2Basis::Vecto301;
+    m.step = StepScheme::VectoEndOfStep;
+    m.clutch = ClutchModel::Vecto;
+    m.whtc = WhtcWeighting::Weights;
+    return m;
+}
+
+void set_model_option(ModelOptions& m, const std::string& key, const std::string& value) {
+    if (key == "rolling_resistance") return choose(m.rolling_resistance, key, value, kRolling);
+    if (key == "air_drag") return choose(m.air_drag, key, value, kAir);
+    if (key == "engine_inertia") return choose(m.engine_inertia, key, value, kInertia);
+    if (key == "loss_maps") return choose(m.loss_maps, key, value, kLookup);
+    if (key == "fuel_map") return choose(m.fuel_map, key, value, kLookup);
+    if (key == "co2") return choose(m.co2, key, value, kCo2);
+    if (key == "step") return choose(m.step, key, value, kStep);
+    if (key == "clutch") return choose(m.clutch, key, value, kClutch);
+    if (key == "whtc") return choose(m.whtc, key, value, kWhtc);
+    if (key == "impose_gears") return choose(m.impose_gears, key, value, kBool);
+    if (key == "gearbox_inertia_kgm2") {
+        char* end = nullptr;
+        const double v = std::strtod(value.c_str(), &end);
+        if (value.empty() || *end != '\0' || !(v >= 0 && v < 100)) throw InputError("model." + key, "must be a number in [0, 100)");
+        m.gearbox_inertia_kgm2 = v;
+        return;
+    }
+    throw InputError("model." + key, "unknown model option (rolling_resistance, air_drag, engine_inertia, loss_maps, fuel_map, "
+                                     "co2, step, clutch, whtc, impose_gears, gearbox_inertia_kgm2)");
+}
+
+void set_whtc_weights(Options& o, double urban, double rural, double motorway) {
+    for (double w : {urban, rural, motorway})
+        if (!(w >= 0 && w <= 1)) throw InputError("whtc_weights", "each weight must lie in [0, 1]");
+    if (std::abs(urban + rural + motorway - 1) > 1e-9) throw InputError("whtc_weights", "must sum to 1");
+    o.whtc_weight_urban = urban, o.whtc_weight_rural = rural, o.whtc_weight_motorway = motorway;
+}
+
+void set_model(Options& o, const std::string& preset, const std::vector<std::pair<std::string, std::string>>& overrides) {
+    o.model = model_preset(preset);
+    for (const auto& [key, value] : overrides) set_model_option(o.model, key, value);
+}
+
+std::vector<std::pair<std::string, std::string>> describe(const ModelOptions& m) {
+    char inertia[32];
+    std::snprintf(inertia, sizeof inertia, "%g", m.gearbox_inertia_kgm2);
+    return {{"rolling_resistance", name_of(m.rolling_resistance, kRolling)}, {"air_drag", name_of(m.air_drag, kAir)},
+            {"engine_inertia", name_of(m.engine_inertia, kInertia)},     {"loss_maps", name_of(m.loss_maps, kLookup)},
+            {"fuel_map", name_of(m.fuel_map, kLookup)},                   {"co2", name_of(m.co2, kCo2)},
+            {"step", name_of(m.step, kStep)},                             {"clutch", name_of(m.clutch, kClutch)},
+            {"whtc", name_of(m.whtc, kWhtc)},                             {"impose_gears", m.impose_gears ? "true" : "false"},
+            {"gearbox_inertia_kgm2", inertia}};
 }
 
 const char* energy_term_name(int term) {
     static const char* names[kEnergyTermCount] = {
         "air_drag", "rolling_resistance", "grade", "acceleration", "wheel_inertia", "brake",
-        "axle_loss", "retarder_loss", "gearbox_loss", "clutch_loss", "engine_inertia", "auxiliaries"};
+        "axle_loss", "retarder_loss", "gearbox_loss", "gearbox_inertia", "clutch_loss", "engine_inertia", "auxiliaries",
+        "traction_shortfall"};
     return term >= 0 && term < kEnergyTermCount ? names[term] : "?";
 }
 
@@ -434,7 +722,8 @@ const char* step_column_name(int c) {
         "grade_percent", "phase", "gear", "clutch_state", "engine_speed_rpm", "engine_torque_nm",
         "full_load_torque_nm", "drag_torque_nm",
         "air_drag_kw", "rolling_resistance_kw", "grade_kw", "acceleration_kw", "wheel_inertia_kw", "brake_kw",
-        "axle_loss_kw", "retarder_loss_kw", "gearbox_loss_kw", "clutch_loss_kw", "engine_inertia_kw", "auxiliaries_kw",
+        "axle_loss_kw", "retarder_loss_kw", "gearbox_loss_kw", "gearbox_inertia_kw", "clutch_loss_kw", "engine_inertia_kw",
+        "auxiliaries_kw", "traction_shortfall_kw",
         "engine_kw", "fuel_map_rate_g_per_s", "fuel_rate_g_per_s", "co2_rate_g_per_s", "speed_reduced"};
     return c >= 0 && c < kStepColumnCount ? names[c] : "?";
 }

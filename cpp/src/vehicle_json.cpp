@@ -343,7 +343,7 @@ Vehicle load_vehicle_json(const std::string& json_text) {
     const json& vj = object(root, "", "vehicle");
     check_keys(vj, "vehicle", {"category", "curb_mass_kg", "max_payload_kg", "payload_fraction", "passengers", "cda_m2",
                                "rolling_resistance_coefficient", "tyre_free_radius_m", "tyre_dynamic_radius_m",
-                               "wheels_inertia_kgm2", "crosswind_correction"});
+                               "wheels_inertia_kgm2", "crosswind_correction", "axles"});
     const std::string cat = text(vj, "vehicle", "category");
     if (cat == "rigid_truck") v.category = VehicleCategory::RigidTruck;
     else if (cat == "tractor") v.category = VehicleCategory::Tractor;
@@ -376,6 +376,27 @@ Vehicle load_vehicle_json(const std::string& json_text) {
     v.wheels_inertia_kgm2 = number_or(vj, "vehicle", "wheels_inertia_kgm2", 0.0);
     if (v.wheels_inertia_kgm2 < 0) throw InputError("vehicle.wheels_inertia_kgm2", "must not be negative");
 
+    if (vj.contains("axles")) {
+        const json& axles = vj.at("axles");
+        if (!axles.is_array() || axles.empty()) throw InputError("vehicle.axles", "must be a non-empty array");
+        double share = 0;
+        for (std::size_t i = 0; i < axles.size(); ++i) {
+            const std::string p = "vehicle.axles[" + std::to_string(i) + "]";
+            if (!axles[i].is_object()) throw InputError(p, "must be an object");
+            check_keys(axles[i], p, {"rrc_iso", "fz_iso_n", "tyres", "load_share"});
+            Axle a;
+            a.rrc_iso = positive(axles[i], p, "rrc_iso");
+            check_range(a.rrc_iso, join(p, "rrc_iso"), 1e-4, 0.1);
+            a.fz_iso_n = positive(axles[i], p, "fz_iso_n");
+            a.load_share = positive(axles[i], p, "load_share");
+            const double tyres = number(axles[i], p, "tyres");
+            if (tyres != 2 && tyres != 4) throw InputError(join(p, "tyres"), "must be 2 (single) or 4 (twin)");
+            a.tyres = static_cast<int>(tyres);
+            share += a.load_share;
+            v.axles.push_back(a);
+        }
+        if (std::abs(share - 1.0) > 1e-6) throw InputError("vehicle.axles", "load shares must sum to 1, sum to " + std::to_string(share));
+    }
     v.crosswind_model = "vecto_declaration";
     if (vj.contains("crosswind_correction")) {
         const json& cw = vj.at("crosswind_correction");

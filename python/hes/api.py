@@ -67,7 +67,7 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
         return _core.parse_cycle_csv(text.decode("utf-8", errors="replace"), "cycle"), (
             "cycle", os.fspath(cycle), _core.sha256_hex(text))
     if isinstance(cycle, (pd.DataFrame, Mapping)):
-        columns = {k: cycle[k] for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "phase") if k in cycle}
+        columns = {k: cycle[k] for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "phase", "gear") if k in cycle}
         for required in ("time_s", "speed_kmh"):
             if required not in columns:
                 _core.raise_input_error(f"cycle.{required}", "column missing")
@@ -80,9 +80,10 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
             except (TypeError, ValueError):
                 _core.raise_input_error(f"cycle.{name}", "must hold numbers")
 
-        arrays = {k: numbers(k) for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m")}
+        arrays = {k: numbers(k) for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "gear")}
         phase = np.asarray(columns["phase"], dtype=object).astype(str).tolist() if "phase" in columns else []
-        built = _core.build_cycle(*arrays.values(), phase, "cycle")
+        built = _core.build_cycle(arrays["time_s"], arrays["speed_kmh"], arrays["grade_percent"], arrays["altitude_m"],
+                                  phase, "cycle", arrays["gear"])
         # Digest of exactly what was simulated: each column's name and float64 bytes, then the phases.
         digest = hashlib.sha256()
         for name, values in arrays.items():
@@ -132,11 +133,14 @@ def _result(output) -> Result:
 
 def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float | None = None,
              passengers: int | None = None, record_steps: bool = True,
-             whtc_weights: tuple[float, float, float] | None = None) -> Result:
+             whtc_weights: tuple[float, float, float] | None = None, model: str = "paper",
+             model_options: Mapping[str, Any] | None = None) -> Result:
     """Simulates `vehicle` over `cycle` (defaults: the embedded truck and demonstration cycle).
 
     payload_fraction and passengers override the vehicle file's loading; whtc_weights (urban,
     rural, motorway) weight the WHTC factors for steps outside urban/rural/motorway phases.
+    model is "paper" (the HES paper, default) or "vecto" (VECTO 3.0.1 parity); model_options
+    override single options, e.g. {"fuel_map": "bilinear"} (docs/model.md lists them).
     Bad input raises hes.InputError naming the field.
     """
     v, v_record = load_vehicle(vehicle)
@@ -146,8 +150,10 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     if passengers is not None and (int(passengers) != passengers or passengers < 0):
         _core.raise_input_error("passengers", f"must be a whole number >= 0, got {passengers}")
     weights = tuple(whtc_weights) if whtc_weights is not None else (1 / 3, 1 / 3, 1 / 3)
-    if len(weights) != 3 or any(not np.isfinite(w) or w < 0 for w in weights) or abs(sum(weights) - 1) > 1e-9:
-        _core.raise_input_error("whtc_weights", "must be three non-negative weights summing to 1")
+    if len(weights) != 3:
+        _core.raise_input_error("whtc_weights", "needs three weights: urban, rural, motorway")
+    overrides = [(str(k), str(v).lower() if isinstance(v, bool) else str(v)) for k, v in (model_options or {}).items()]
     output = _core.run_loaded(v, c, [v_record, c_record], -1.0 if payload_fraction is None else float(payload_fraction),
-                              -1 if passengers is None else int(passengers), bool(record_steps), weights)
+                              -1 if passengers is None else int(passengers), bool(record_steps),
+                              tuple(float(w) for w in weights), str(model), overrides)
     return _result(output)

@@ -24,13 +24,25 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="", help="directory for summary.json and steps.csv")
     run.add_argument("--payload-fraction", type=float, default=-1.0, help="payload as a fraction of the maximum (0..1)")
     run.add_argument("--passengers", type=int, default=-1, help="number of passengers at 65 kg each")
+    run.add_argument("--model", default="paper", help="model preset: paper (default) or vecto (VECTO 3.0.1 parity)")
+    run.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                     help="model option over the preset (repeatable), e.g. fuel_map=bilinear")
+    run.add_argument("--whtc-weights", nargs=3, type=float, default=[], metavar=("URBAN", "RURAL", "MOTORWAY"),
+                     help="WHTC weights (sum 1) for steps outside named phases")
     run.add_argument("--no-steps", action="store_true", help="summary only: no per-step table")
     run.add_argument("--quiet", action="store_true", help="do not print the summary")
     return p
 
 
 def _run(args) -> int:
-    out = _core.run_files(args.vehicle, args.cycle, args.payload_fraction, args.passengers, not args.no_steps)
+    overrides = []
+    for kv in args.option:
+        key, eq, value = kv.partition("=")
+        if not eq:
+            _core.raise_input_error("option", f'must be KEY=VALUE, got "{kv}"')
+        overrides.append((key, value))
+    out = _core.run_files(args.vehicle, args.cycle, args.payload_fraction, args.passengers, not args.no_steps,
+                          args.model, overrides, list(args.whtc_weights))
     if args.out:
         out.write(args.out)
     if not args.quiet:

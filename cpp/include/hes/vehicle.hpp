@@ -85,6 +85,15 @@ struct Retarder {
     Curve1D loss_torque;    // Nm at the rotor over rotor speed (rad/s)
 };
 
+// One axle for VECTO's rolling-resistance model: ISO 28580 coefficient and test load, tyres on
+// the axle (2 single, 4 twin), share of the vehicle mass it carries.
+struct Axle {
+    double rrc_iso = 0;
+    double fz_iso_n = 0;
+    int tyres = 2;
+    double load_share = 0;
+};
+
 struct Vehicle {
     std::string name;
     VehicleCategory category = VehicleCategory::RigidTruck;
@@ -100,6 +109,7 @@ struct Vehicle {
     double rolling_resistance_coefficient = 0;
     double wheel_radius_m = 0;  // effective (dynamic) radius used in eq. 4-7
     double wheels_inertia_kgm2 = 0;
+    std::vector<Axle> axles;    // optional (truck and trailer), shares sum to 1
     double aux_power_w = 0;
     Engine engine;
     Gearbox gearbox;
@@ -125,6 +135,9 @@ struct LoadingOverride {
     int passengers = -1;
 };
 void apply_loading(Vehicle& v, const LoadingOverride& o);
+
+// VECTO's total RRC: sum_i s_i RRC_i (s_i m g / (w_i Fz_i))^(beta - 1), beta = 0.9 (notes 3.2).
+double vecto_rolling_resistance(const std::vector<Axle>& axles, double mass_kg);
 
 // k(v) from VECTO's declaration crosswind model (vecto-model-notes 3.3), as a factor on CdA.
 Curve1D vecto_crosswind_factor(VehicleCategory category, double cda_m2);

@@ -1,0 +1,7 @@
+"""VECTO interoperability: read VECTO's job and component files (files), its declaration tables
+(declaration), turn a declaration job into native vehicle files, one per mission and loading
+(importer), and compare HES with VECTO's own results (compare)."""
+from . import compare, declaration, files, importer
+from .importer import ImportedRun, load_job, write_imported
+
+__all__ = ["compare", "declaration", "files", "importer", "ImportedRun", "load_job", "write_imported"]

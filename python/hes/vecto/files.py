@@ -1,0 +1,446 @@
+"""Readers for VECTO 3.0.1 files as VECTO (2.2 GUI or 3.0.1) writes them.
+
+Model notes (docs/vecto-model-notes.md) section 1 describes the formats. Every malformed input
+raises hes.InputError with the file named; nothing else escapes. Rows in messages are line
+numbers of the file (the header is line 1).
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, NoReturn, Optional, Tuple
+
+import numpy as np
+import pandas as pd
+
+from .. import _core
+
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")  # no nan/inf/1_000
+_NO_FILE = {"", "-", "<nofile>"}
+# 3.0.1 accepts only these JSON file versions (notes 1.1)
+FILE_VERSIONS = {"job": 2, "vehicle": 7, "engine": 3, "gearbox": 5}
+RETARDER_TYPES = ("Primary", "Secondary", "LossesIncludedInTransmission")
+# .vdri column keys 3.0.1 knows, plus Aux_<ID> (notes 1.10); anything else is an error there
+VDRI_KEYS = ("s", "t", "v", "grad", "stop", "n", "gear", "Padd", "vair_res", "vair_beta", "Me", "Pe")
+
+
+def fail(field_name: str, reason: str) -> NoReturn:
+    """Raise hes.InputError (the one error type of HES)."""
+    _core.raise_input_error(field_name, reason)
+    raise AssertionError("unreachable")  # raise_input_error always raises
+
+
+def file_name(path) -> str:
+    return Path(path).name
+
+
+def _read_text(path) -> str:
+    try:
+        raw = Path(path).read_bytes()
+    except (OSError, ValueError) as e:  # ValueError: NUL in the name
+        fail(file_name(path), f"cannot read file ({getattr(e, 'strerror', None) or e})")
+    try:
+        return raw.decode("utf-8-sig")  # VECTO writes a UTF-8 BOM
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")  # some tables are ANSI (VACC/Truck.vacc header "m/s²")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+# ---------------------------------------------------------------------------------- JSON files
+
+def read_json(path) -> dict:
+    """The whole JSON object of a .vecto/.vveh/.veng/.vgbx file (BOM tolerated)."""
+    try:
+        doc = json.loads(_read_text(path))
+    except json.JSONDecodeError as e:
+        fail(file_name(path), f"not valid JSON ({e.msg} at line {e.lineno}, column {e.colno})")
+    except (RecursionError, ValueError) as e:
+        fail(file_name(path), f"not valid JSON ({e})")
+    if not isinstance(doc, dict):
+        fail(file_name(path), "not a JSON object")
+    return doc
+
+
+def body(doc: dict, path) -> dict:
+    value = doc.get("Body")
+    if not isinstance(value, dict):
+        fail(f"{file_name(path)}: Body", "missing (VECTO files are {\"Header\":{...},\"Body\":{...}})")
+    return value
+
+
+def header_version(doc: dict, path) -> int:
+    header = doc.get("Header")
+    version = header.get("FileVersion") if isinstance(header, dict) else None
+    if not _is_number(version) or version != int(version):
+        fail(f"{file_name(path)}: Header.FileVersion", "missing or not an integer")
+    return int(version)
+
+
+def json_value(obj: dict, key: str, path, where: str, kind: str = "number", default: Any = None) -> Any:
+    """obj[key] checked to be a number / string / bool / list / object; `where` is its JSON path."""
+    label = f"{file_name(path)}: {where}.{key}" if where else f"{file_name(path)}: {key}"
+    if key not in obj or obj[key] is None:
+        if default is not None:
+            return default
+        fail(label, "missing")
+    value = obj[key]
+    ok = {"number": _is_number(value), "string": isinstance(value, str), "bool": isinstance(value, bool),
+          "list": isinstance(value, list), "object": isinstance(value, dict)}[kind]
+    if not ok:
+        fail(label, f"must be a {kind}, got {json.dumps(value)[:40]}")
+    return float(value) if kind == "number" else value
+
+
+# ------------------------------------------------------------------------------------ CSV core
+
+def normalise_header(text: str) -> str:
+    """3.0.1 column name: text in [...] removed, '<' '>' removed, trimmed (notes 1.1)."""
+    return re.sub(r"\[[^\]]*\]", "", text).replace("<", "").replace(">", "").strip()
+
+
+def read_csv_cells(path, comments: bool = True, header: bool = True,
+                   pad_short: bool = False) -> Tuple[List[str], List[Tuple[int, List[str]]]]:
+    """Header cells and (line number, cells) rows, cells trimmed, each row as long as the header.
+
+    '#' starts a comment to the end of the line (notes 1.1); blank lines are skipped. Surplus
+    cells are allowed only when empty (VECTO writes trailing commas, e.g. 12t 'Direct Gear.vtlm').
+    With pad_short, short rows get empty cells, as 3.0.1 accepts them (12t 'Axle.vtlm' has a
+    4-column header over 3-value rows).
+    """
+    rows = []
+    for number, line in enumerate(re.split(r"\r\n|\r|\n", _read_text(path)), 1):
+        if comments:
+            line = line.split("#", 1)[0]
+        if line.strip():
+            rows.append((number, [cell.strip() for cell in line.split(",")]))
+    if not rows:
+        fail(file_name(path), "no data (the file is empty or only comments)")
+    head = rows.pop(0)[1] if header else []
+    if header and not rows:
+        fail(file_name(path), "no data rows below the header")
+    width = len(head) if header else len(rows[0][1])
+    for number, cells in rows:
+        while len(cells) > width and cells[-1] == "":
+            cells.pop()
+        if pad_short:
+            cells.extend([""] * (width - len(cells)))
+        if len(cells) != width:
+            fail(f"{file_name(path)}: row {number}", f"{len(cells)} values, expected {width} (one per column)")
+    return head, rows
+
+
+@dataclass
+class Table:
+    """A numeric VECTO CSV table; empty cells are NaN. lines[i] is the file line of data row i."""
+    path: Path
+    columns: List[str]
+    data: np.ndarray
+    lines: List[int] = field(default_factory=list)
+
+    def index(self, name: str, position: Optional[int] = None) -> int:
+        """Column index by normalised name (case-insensitive), else by position (the 3.0.1 fallback)."""
+        key = name.casefold()
+        for j, column in enumerate(self.columns):
+            if column.casefold() == key:
+                return j
+        if position is not None and position < len(self.columns):
+            return position
+        fail(file_name(self.path), f"no column '{name}'" + ("" if position is None else f" and no column {position + 1}"))
+
+    def col(self, name: str, position: Optional[int] = None) -> np.ndarray:
+        return self.data[:, self.index(name, position)]
+
+    def complete(self, name: str, position: Optional[int] = None) -> List[float]:
+        """The column as a list; an empty cell is an error naming its row."""
+        j = self.index(name, position)
+        missing = np.flatnonzero(np.isnan(self.data[:, j]))
+        if missing.size:
+            fail(f"{file_name(self.path)}: row {self.lines[missing[0]]}, column {self.columns[j] or j + 1}", "empty or missing value")
+        return self.data[:, j].tolist()
+
+
+def read_table(path) -> Table:
+    """Numeric CSV the VECTO way: BOM, '#' comments, blank lines, and an all-number first line
+    taken as data with columns named "0","1",... (notes 1.1)."""
+    path = Path(path)
+    _, rows = read_csv_cells(path, header=False, pad_short=True)
+    first = rows[0][1]
+    if all(_NUMBER.match(cell) for cell in first):
+        columns = [str(j) for j in range(len(first))]
+    else:
+        columns = [normalise_header(cell) for cell in first]
+        rows = rows[1:]
+        if not rows:
+            fail(file_name(path), "no data rows below the header")
+    data = np.full((len(rows), len(columns)), np.nan)
+    for i, (number, cells) in enumerate(rows):  # row lengths already checked
+        for j, cell in enumerate(cells):
+            if cell:
+                if not _NUMBER.match(cell):
+                    fail(f"{file_name(path)}: row {number}, column {columns[j] or j + 1}", f"not a number: {cell!r}")
+                data[i, j] = float(cell)
+    return Table(path, columns, data, [number for number, _ in rows])
+
+
+def _table(path, min_rows: int, min_columns: int) -> Table:
+    table = read_table(path)
+    if len(table.columns) < min_columns:
+        fail(file_name(path), f"needs at least {min_columns} columns, has {len(table.columns)}")
+    if len(table.lines) < min_rows:
+        fail(file_name(path), f"needs at least {min_rows} data rows, has {len(table.lines)}")
+    return table
+
+
+# ---------------------------------------------------------------------------- typed readers
+
+def read_vfld(path) -> dict:
+    """Full-load, drag and PT1 curve; by column position as 3.0.1 falls back to (notes 1.5)."""
+    table = _table(path, 2, 3)
+    curve = {"speed_rpm": table.complete("0", 0), "full_load_torque_nm": table.complete("1", 1),
+             "drag_torque_nm": table.complete("2", 2)}
+    if len(table.columns) >= 4:
+        curve["pt1_s"] = table.complete("3", 3)
+    return curve
+
+
+def read_vmap(path) -> dict:
+    """Fuel map, columns matched by name with position fallback; >= 4 rows, FC >= 0 (notes 1.6)."""
+    table = _table(path, 4, 3)
+    fuel = table.complete("fuel consumption", 2)
+    if min(fuel) < 0:
+        fail(f"{file_name(path)}: row {table.lines[int(np.argmin(fuel))]}, column fuel consumption", "negative fuel consumption")
+    return {"speed_rpm": table.complete("engine speed", 0), "torque_nm": table.complete("torque", 1), "fuel_g_per_h": fuel}
+
+
+def read_vtlm(path) -> dict:
+    """Transmission loss map by position 0..2; the optional Eff column is ignored (notes 1.8)."""
+    table = _table(path, 4, 3)
+    return {"input_speed_rpm": table.complete("0", 0), "input_torque_nm": table.complete("1", 1),
+            "torque_loss_nm": table.complete("2", 2)}
+
+
+def read_vrlm(path) -> dict:
+    table = _table(path, 2, 2)
+    return {"speed_rpm": table.complete("Retarder Speed", 0), "loss_torque_nm": table.complete("Loss Torque", 1)}
+
+
+def read_vacc(path) -> dict:
+    table = _table(path, 2, 3)
+    return {"speed_kmh": table.complete("v", 0), "acc_mps2": table.complete("acc", 1), "dec_mps2": table.complete("dec", 2)}
+
+
+def read_vdri(path) -> dict:
+    """Driving cycle: normalised column key (s, v, grad, stop, ...) -> values (notes 1.10)."""
+    table = _table(path, 1, 1)
+    known = {key.casefold(): key for key in VDRI_KEYS}
+    cycle = {}
+    for j, column in enumerate(table.columns):
+        key = known.get(column.casefold()) or (column if column.casefold().startswith("aux_") else None)
+        if key is None:
+            fail(f"{file_name(path)}: column {column or j + 1}", "unknown driving-cycle column (3.0.1 knows " + ", ".join(VDRI_KEYS) + ", Aux_<ID>)")
+        if key in cycle:
+            fail(f"{file_name(path)}: column {column}", "appears twice")
+        cycle[key] = table.complete(column, j)
+    return cycle
+
+
+def _cell_value(cell: str):
+    if cell == "":
+        return None
+    return float(cell) if _NUMBER.match(cell) else cell
+
+
+def read_vsum(path) -> List[dict]:
+    """Summary rows keyed by the header text as written ("CO2 [g/km]"); numbers as float, empty
+    cells None, other text (e.g. "-", "Success", "0-1") as str."""
+    header, rows = read_csv_cells(path, comments=False)
+    return [dict(zip(header, map(_cell_value, cells))) for _, cells in rows]
+
+
+def read_vmod(path) -> pd.DataFrame:
+    """Modal output as a numeric DataFrame, columns = header texts. Empty cells and the "-" that
+    2.2 writes for unused columns are NaN; any other text is an error naming its row."""
+    header, rows = read_csv_cells(path, comments=False)
+    raw = pd.DataFrame([cells for _, cells in rows], columns=range(len(header)))
+    frame = pd.DataFrame(index=raw.index)
+    for j, name in enumerate(header):
+        values = pd.to_numeric(raw[j].where(~raw[j].isin(["", "-"])), errors="coerce")
+        bad = np.flatnonzero(values.isna().to_numpy() & ~raw[j].isin(["", "-"]).to_numpy())
+        if bad.size:
+            fail(f"{file_name(path)}: row {rows[bad[0]][0]}, column {name}", f"not a number: {raw[j].iloc[bad[0]]!r}")
+        frame[j] = values.astype(float)
+    frame.columns = header
+    return frame
+
+
+# ---------------------------------------------------------------------------- references, job
+
+def is_no_file(ref) -> bool:
+    return isinstance(ref, str) and ref.strip().casefold() in _NO_FILE
+
+
+def resolve(ref, relative_to, field_name: str = "file reference") -> Path:
+    """A file named inside `relative_to`: Windows '\\' -> '/', relative to that file's folder.
+    Windows file names are case-insensitive, so a case-only mismatch is accepted."""
+    label = f"{file_name(relative_to)}: {field_name}"
+    if not isinstance(ref, str) or is_no_file(ref):
+        fail(label, f"no file given ({json.dumps(ref)[:40]})")
+    path = Path(ref.strip().replace("\\", "/"))
+    if not path.is_absolute():
+        path = Path(relative_to).parent / path
+    try:
+        if path.is_file():
+            return path
+        if path.parent.is_dir():
+            for candidate in sorted(path.parent.iterdir()):
+                if candidate.name.casefold() == path.name.casefold() and candidate.is_file():
+                    return candidate
+    except (OSError, ValueError):  # e.g. a name too long for the file system
+        pass
+    fail(label, f"referenced file not found: {ref}")
+
+
+@dataclass
+class VectoJob:
+    """A declaration job with everything it references. gear_* lists are per gear 1..N; a loss
+    map given as a plain number (2.2 efficiency variant) is {"efficiency": x} (notes 1.8)."""
+    path: Path
+    job: dict
+    vehicle: dict
+    engine: dict
+    gearbox: dict
+    full_load: dict
+    fuel_map: dict
+    gear_ratios: List[float]
+    gear_loss_maps: List[dict]
+    gear_full_loads: List[Optional[dict]]
+    axle_ratio: float
+    axle_loss_map: dict
+    retarder: Optional[dict]
+    files: Dict[str, Path]  # role -> file read, e.g. "vehicle", "gear 3 loss map"
+
+    @property
+    def gear_count(self) -> int:
+        return len(self.gear_ratios)
+
+    def all_files(self) -> List[Path]:
+        """Distinct files read, in reading order (for input digests)."""
+        return list(dict.fromkeys(self.files.values()))
+
+
+def _load_body(path: Path, role: str) -> dict:
+    doc = read_json(path)
+    version = header_version(doc, path)
+    if version != FILE_VERSIONS[role]:
+        fail(f"{file_name(path)}: Header.FileVersion", f"VECTO 3.0.1 reads {role} files of version {FILE_VERSIONS[role]} only, got {version}")
+    return body(doc, path)
+
+
+def _efficiency(value) -> Optional[float]:
+    if _is_number(value):
+        return float(value)
+    if isinstance(value, str) and _NUMBER.match(value.strip()):
+        return float(value)
+    return None
+
+
+def _check_vehicle(vehicle: dict, path: Path) -> None:
+    """Fields the declaration setup uses (notes 1.3), so later steps can index them safely."""
+    for key in ("CurbWeight", "MassMax", "CdA"):
+        json_value(vehicle, key, path, "Body")
+    json_value(vehicle, "VehCat", path, "Body", "string")
+    json_value(vehicle, "Rim", path, "Body", "string")
+    axle_config = json_value(vehicle, "AxleConfig", path, "Body", "object")
+    json_value(axle_config, "Type", path, "Body.AxleConfig", "string")
+    axles = json_value(axle_config, "Axles", path, "Body.AxleConfig", "list")
+    if len(axles) < 2:
+        fail(f"{file_name(path)}: Body.AxleConfig.Axles", "needs at least 2 axles")
+    for i, axle in enumerate(axles):
+        where = f"Body.AxleConfig.Axles[{i}]"
+        if not isinstance(axle, dict):
+            fail(f"{file_name(path)}: {where}", "must be an object")
+        json_value(axle, "Wheels", path, where, "string")
+        json_value(axle, "TwinTyres", path, where, "bool")
+        for key in ("RRCISO", "FzISO"):
+            if json_value(axle, key, path, where) <= 0:
+                fail(f"{file_name(path)}: {where}.{key}", "must be > 0")
+
+
+def _retarder(vehicle: dict, path: Path, files: Dict[str, Path]) -> Optional[dict]:
+    spec = vehicle.get("Retarder")
+    if spec is None:
+        return None
+    if not isinstance(spec, dict):
+        fail(f"{file_name(path)}: Body.Retarder", "must be an object")
+    kind = spec.get("Type", "None")  # the 12t example has no Type: no retarder
+    if kind in ("None", "", None):
+        return None
+    if kind not in RETARDER_TYPES:
+        fail(f"{file_name(path)}: Body.Retarder.Type", f"unknown type {json.dumps(kind)[:40]} (None, {', '.join(RETARDER_TYPES)})")
+    ratio = json_value(spec, "Ratio", path, "Body.Retarder", default=1.0)
+    loss_map = None
+    if kind != "LossesIncludedInTransmission":
+        files["retarder loss map"] = resolve(spec.get("File"), path, "Body.Retarder.File")
+        loss_map = read_vrlm(files["retarder loss map"])
+    return {"type": kind, "ratio": ratio, "loss_map": loss_map}
+
+
+def read_job(path) -> VectoJob:
+    """Read a .vecto job and everything it references (notes 1.2-1.9)."""
+    path = Path(path)
+    files = {"job": path}
+    job = _load_body(path, "job")
+    parts = {}
+    for role, key in (("vehicle", "VehicleFile"), ("engine", "EngineFile"), ("gearbox", "GearboxFile")):
+        files[role] = resolve(json_value(job, key, path, "Body", "string"), path, f"Body.{key}")
+        parts[role] = _load_body(files[role], role)
+    vehicle, engine, gearbox = parts["vehicle"], parts["engine"], parts["gearbox"]
+    _check_vehicle(vehicle, files["vehicle"])
+
+    for key in ("Displacement", "IdlingSpeed", "WHTC-Urban", "WHTC-Rural", "WHTC-Motorway"):
+        json_value(engine, key, files["engine"], "Body")
+    for role, key, reader in (("full load", "FullLoadCurve", read_vfld), ("fuel map", "FuelMap", read_vmap)):
+        files[role] = resolve(json_value(engine, key, files["engine"], "Body", "string"), files["engine"], f"Body.{key}")
+        parts[role] = reader(files[role])
+
+    gbx = files["gearbox"]
+    gears = json_value(gearbox, "Gears", gbx, "Body", "list")
+    if len(gears) < 2:
+        fail(f"{file_name(gbx)}: Body.Gears", "needs the axle (entry 0) and at least one gear")
+    ratios, loss_maps, full_loads = [], [], []
+    for i, gear in enumerate(gears):  # entry 0 is the axle (notes 1.7)
+        where = f"Body.Gears[{i}]"
+        if not isinstance(gear, dict):
+            fail(f"{file_name(gbx)}: {where}", "must be an object")
+        ratio = json_value(gear, "Ratio", gbx, where)
+        if ratio <= 0:
+            fail(f"{file_name(gbx)}: {where}.Ratio", "must be > 0")
+        role = "axle loss map" if i == 0 else f"gear {i} loss map"
+        efficiency = _efficiency(gear.get("LossMap"))
+        if efficiency is not None:
+            if not 0 < efficiency <= 1:
+                fail(f"{file_name(gbx)}: {where}.LossMap", f"efficiency {efficiency} must be in (0, 1]")
+            loss_map = {"efficiency": efficiency}
+        else:
+            files[role] = resolve(gear.get("LossMap"), gbx, f"{where}.LossMap")
+            loss_map = read_vtlm(files[role])
+        curve = gear.get("FullLoadCurve")
+        if i > 0 and curve is not None and not is_no_file(curve):
+            files[f"gear {i} full load"] = resolve(curve, gbx, f"{where}.FullLoadCurve")
+            full_loads.append(read_vfld(files[f"gear {i} full load"]))
+        elif i > 0:
+            full_loads.append(None)
+        ratios.append(ratio)
+        loss_maps.append(loss_map)
+
+    retarder = _retarder(vehicle, files["vehicle"], files)
+    return VectoJob(path=path, job=job, vehicle=vehicle, engine=engine, gearbox=gearbox,
+                    full_load=parts["full load"], fuel_map=parts["fuel map"], gear_ratios=ratios[1:],
+                    gear_loss_maps=loss_maps[1:], gear_full_loads=full_loads, axle_ratio=ratios[0],
+                    axle_loss_map=loss_maps[0], retarder=retarder, files=files)

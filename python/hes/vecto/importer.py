@@ -1,0 +1,162 @@
+"""A VECTO declaration job -> native HES vehicles, one per mission and loading (empty,
+reference, full as VECTO 3.0.1 defines them). The native format stays the one format the core
+reads: everything VECTO-specific is resolved here from the job and the declaration tables."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .. import _core
+from . import declaration as decl
+from . import files
+
+CATEGORIES = {"RigidTruck": "rigid_truck", "Tractor": "tractor", "CityBus": "bus", "InterurbanBus": "bus", "Coach": "bus"}
+LOADINGS = ("empty", "reference", "full")
+
+
+@dataclass
+class ImportedRun:
+    mission: str            # e.g. "LongHaul"
+    loading: str            # empty, reference or full
+    payload_kg: float
+    vehicle: dict           # native vehicle file content
+    whtc_weights: tuple     # the mission's (urban, rural, motorway) WHTC weights
+    cycle_path: Path        # the mission's distance-based cycle in the declaration folder
+    hdv_class: object = None
+    sources: dict = field(default_factory=dict)  # file -> sha256
+
+    @property
+    def name(self) -> str:
+        return f"{self.mission}_{self.loading}"
+
+
+def _rows(points: dict, speed: str, torque: str, value: str) -> dict:
+    """Map points sorted into rows of increasing speed, torques increasing within a row."""
+    order = sorted(range(len(points[speed])), key=lambda i: (points[speed][i], points[torque][i]))
+    return {k: [float(points[k][i]) for i in order] for k in (speed, torque, value)}
+
+
+def _loss_map(entry: dict, where: str) -> dict:
+    if "efficiency" in entry:
+        return {"efficiency": float(entry["efficiency"])}
+    return {"loss_map": _rows(entry, "input_speed_rpm", "input_torque_nm", "torque_loss_nm")}
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def load_job(job_path, declaration_dir) -> list[ImportedRun]:
+    """Every (mission, loading) run the job implies, as native vehicles (dicts)."""
+    if declaration_dir is None:
+        _core.raise_input_error("declaration", "a VECTO declaration folder is needed (segment table, wheels, aux tables)")
+    job = files.read_job(job_path)
+    tables = decl.Declaration(declaration_dir)
+    veh, eng = job.vehicle, job.engine
+    category = veh["VehCat"]
+    if category not in CATEGORIES:
+        _core.raise_input_error(f"{files.file_name(job.files['vehicle'])}: Body.VehCat", f"unsupported category {category!r}")
+    axle_config = veh["AxleConfig"]
+    axles = axle_config["Axles"]
+    gvw_kg = float(veh["MassMax"]) * 1000.0
+    segment = tables.segment(category, axle_config["Type"], gvw_kg / 1000.0)
+    # Declaration rdyn: the tyre of the second (powered) axle with the rim factor (notes 3.5).
+    powered = axles[1] if len(axles) > 1 else axles[0]
+    rdyn_m = tables.dynamic_radius_m(powered["Wheels"], veh["Rim"])
+    technologies = decl.aux_technologies(job.job)
+    sources = {str(p): _digest(p) for p in job.all_files()}
+
+    runs = []
+    for mission in segment.missions:
+        trailer_axles = mission.trailer_axle_count
+        wheels_inertia = tables.reduced_mass_kg(axles, rdyn_m, trailer_axles) * rdyn_m * rdyn_m
+        axle_list = [{"rrc_iso": float(a["RRCISO"]), "fz_iso_n": float(a["FzISO"]), "tyres": 4 if a["TwinTyres"] else 2,
+                      "load_share": float(s)} for a, s in zip(axles, mission.truck_axle_shares)]
+        if trailer_axles:
+            share = mission.trailer_axle_share / trailer_axles
+            axle_list += [{"rrc_iso": decl.TRAILER_RRC, "fz_iso_n": decl.TRAILER_FZ_ISO_N, "tyres": 2, "load_share": share}
+                          for _ in range(trailer_axles)]
+        total_share = sum(a["load_share"] for a in axle_list)
+        for a in axle_list:  # the table's percentages may not add to exactly 100
+            a["load_share"] /= total_share
+        # The paper's HES takes one coefficient: the load-share weighted ISO values.
+        rrc_weighted = sum(a["load_share"] * a["rrc_iso"] for a in axle_list)
+        curb_kg = float(veh["CurbWeight"]) + mission.extra_mass_kg
+        loadings = mission.loadings(float(veh["CurbWeight"]), gvw_kg)
+        full_kg = loadings["full"]
+        aux = tables.aux_power_w(segment.hdv_class, mission, technologies)
+        for loading in LOADINGS:
+            payload = loadings[loading]
+            vehicle = {
+                "format": "hes-vehicle",
+                "format_version": 1,
+                "name": f"{eng.get('ModelName') or Path(job_path).stem} / {mission.name} / {loading} loading",
+                "description": f"Imported from VECTO job {Path(job_path).name}: HDV class {segment.hdv_class}, "
+                               f"mission {mission.name}, {loading} loading ({payload:.2f} kg)",
+                "source": {"vecto_job": str(job_path), "hdv_class": str(segment.hdv_class), "mission": mission.name,
+                           "loading": loading, "payload_kg": payload, "whtc_mission_weights": list(tables.whtc_weights(mission)),
+                           "aux_power_w": aux, "files_sha256": sources},
+                "vehicle": {
+                    "category": CATEGORIES[category],
+                    "curb_mass_kg": curb_kg,
+                    "max_payload_kg": max(full_kg, payload),
+                    "payload_fraction": payload / max(full_kg, payload) if max(full_kg, payload) > 0 else 0.0,
+                    "cda_m2": float(veh["CdA"]),
+                    "crosswind_correction": "vecto_declaration",
+                    "rolling_resistance_coefficient": rrc_weighted,
+                    "tyre_dynamic_radius_m": rdyn_m,
+                    "wheels_inertia_kgm2": wheels_inertia,
+                    "axles": axle_list,
+                },
+                "engine": {
+                    "fuel": "diesel",
+                    "displacement_cm3": float(eng["Displacement"]),
+                    "idle_speed_rpm": float(eng["IdlingSpeed"]),
+                    "inertia_kgm2": float(eng.get("Inertia") or 1.71 + 0.27 * float(eng["Displacement"]) / 1000),
+                    "full_load_curve": {k: [float(x) for x in job.full_load[k]]
+                                        for k in ("speed_rpm", "full_load_torque_nm", "drag_torque_nm")},
+                    "fuel_map": _rows(job.fuel_map, "speed_rpm", "torque_nm", "fuel_g_per_h"),
+                    "whtc_correction": {"urban": float(eng["WHTC-Urban"]), "rural": float(eng["WHTC-Rural"]),
+                                        "motorway": float(eng["WHTC-Motorway"])},
+                },
+                "gearbox": {
+                    "gears": [{"ratio": float(r), **_loss_map(m, f"gear {i + 1}")}
+                              for i, (r, m) in enumerate(zip(job.gear_ratios, job.gear_loss_maps))],
+                    "torque_reserve": 0.2,
+                    "shift_delay_s": 2.0,
+                },
+                "final_drive": {"ratio": float(job.axle_ratio), **_loss_map(job.axle_loss_map, "axle")},
+                "retarder": _retarder(job.retarder),
+                "auxiliaries": {"power_w": aux["total"]},
+            }
+            runs.append(ImportedRun(mission.name, loading, payload, vehicle, tuple(tables.whtc_weights(mission)),
+                                    mission.cycle_path, segment.hdv_class, sources))
+    return runs
+
+
+def _retarder(retarder) -> dict:
+    """3.0.1 puts a Primary retarder between axle and gearbox and a Secondary one between gearbox
+    and clutch, and ignores the ratio (notes 4.4): imported as 3.0.1 simulates it."""
+    if not retarder or retarder.get("type") in (None, "None", "LossesIncludedInTransmission"):
+        return {"type": "none"}
+    position = "gearbox_output" if retarder["type"] == "Primary" else "gearbox_input"
+    curve = retarder["loss_map"]
+    return {"type": position, "ratio": 1.0, "loss_curve": {"speed_rpm": list(map(float, curve["speed_rpm"])),
+                                                            "loss_torque_nm": list(map(float, curve["loss_torque_nm"]))}}
+
+
+def write_imported(runs: list[ImportedRun], out_dir) -> list[Path]:
+    """Writes <out>/<mission>_<loading>.json for each run; each file is validated by the core."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for run in runs:
+        text = json.dumps(run.vehicle, indent=1) + "\n"
+        _core.load_vehicle_json(text)  # the core's validation, before anything is written
+        path = out / f"{run.name}.json"
+        path.write_text(text)
+        written.append(path)
+    return written

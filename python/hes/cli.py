@@ -31,7 +31,38 @@ def _parser() -> argparse.ArgumentParser:
                      help="WHTC weights (sum 1) for steps outside named phases")
     run.add_argument("--no-steps", action="store_true", help="summary only: no per-step table")
     run.add_argument("--quiet", action="store_true", help="do not print the summary")
+    vecto = sub.add_parser("vecto", help="VECTO files: import a job, compare with VECTO's results")
+    vsub = vecto.add_subparsers(dest="vecto_command", parser_class=_OneLineParser)
+    imp = vsub.add_parser("import", help="write a native vehicle file per mission and loading of a VECTO job")
+    imp.add_argument("job", help="VECTO job file (.vecto)")
+    imp.add_argument("--declaration", required=True, help="VECTO declaration folder (segment table, wheels, aux tables)")
+    imp.add_argument("--out", required=True, help="directory for the vehicle files")
+    cmp_ = vsub.add_parser("compare", help="simulate VECTO's runs (speed, grade, gears from .vmod) and compare")
+    cmp_.add_argument("job", help="VECTO job file (.vecto)")
+    cmp_.add_argument("--results", required=True, help="folder with VECTO's .vsum and .vmod files for the job")
+    cmp_.add_argument("--declaration", required=True, help="VECTO declaration folder")
+    cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
+    cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
     return p
+
+
+def _vecto(args) -> int:
+    from . import vecto
+
+    if args.vecto_command == "import":
+        runs = vecto.load_job(args.job, args.declaration)
+        for path, run in zip(vecto.write_imported(runs, args.out), runs):
+            sys.stdout.write(f"{path}  class {run.hdv_class}, {run.mission}, {run.loading} loading "
+                             f"{run.payload_kg:.2f} kg\n")
+        return 0
+    if args.vecto_command == "compare":
+        comparison = vecto.compare.compare(args.job, args.results, args.declaration)
+        sys.stdout.write(comparison.table())
+        if args.out:
+            vecto.compare.write_report(comparison, args.out, plots=not args.no_plots)
+        return 0
+    _parser().parse_args(["vecto", "--help"])
+    return 2
 
 
 def _run(args) -> int:
@@ -55,6 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return _run(args)
+        if args.command == "vecto":
+            return _vecto(args)
         _parser().print_help()
         return 2
     except _core.InputError as e:

@@ -7,6 +7,7 @@ add_executable(hes_tests
   test_physics.cpp
   test_shift_retry.cpp
   test_run.cpp
+  test_model_options.cpp
   test_triangulation.cpp)
 target_link_libraries(hes_tests PRIVATE hes::core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_compile_definitions(hes_tests PRIVATE

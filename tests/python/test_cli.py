@@ -71,3 +71,20 @@ def test_versions_agree(repo, hes_cli_command):
     cmake = re.search(r"project\(hes VERSION ([0-9.]+)", (repo / "CMakeLists.txt").read_text()).group(1)
     assert pyproject == cmake == hes.__version__
     assert run(hes_cli_command, "--version").stdout.strip() == f"hes {hes.__version__}"
+
+
+def test_model_options_are_the_same_on_both_command_lines_and_recorded(tmp_path, hes_command, hes_cli_command):
+    args = ["run", "--model", "vecto", "--option", "rolling_resistance=paper", "--option", "fuel_map=bilinear",
+            "--whtc-weights", "0.2", "0.3", "0.5", "--no-steps"]
+    a, b = tmp_path / "python", tmp_path / "cpp"
+    assert run(hes_command, *args, "--out", a).returncode == 0
+    assert run(hes_cli_command, *args, "--out", b).returncode == 0
+    assert (a / "summary.json").read_bytes() == (b / "summary.json").read_bytes()
+    doc = json.loads((a / "summary.json").read_text())
+    assert doc["options"]["model"]["step"] == "vecto_end_of_step"
+    assert doc["options"]["model"]["fuel_map"] == "bilinear"
+    assert doc["options"]["whtc_weights_without_phase"] == {"urban": 0.2, "rural": 0.3, "motorway": 0.5}
+    for bad in (["--model", "gem"], ["--option", "fuel_map=spline"], ["--option", "nonsense"], ["--whtc-weights", "1", "1", "1"]):
+        for command in (hes_command, hes_cli_command):
+            p = run(command, "run", *bad)
+            assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, (command, bad, p.stderr)

@@ -184,6 +184,8 @@ def compare(job_path, results_dir, declaration_dir, configurations=None) -> Comp
     rows = files.read_vsum(summaries[0])
     version_22 = any((row.get("Eair [kWh]") or 0) < 0 for row in rows)
     configs = configurations or list(CONFIGURATIONS)
+    # CO2 as the VECTO version that wrote the results counts it (notes 4.9).
+    vecto_co2 = "vecto_2.2" if version_22 else "vecto_3.0.1"
     compared = []
     for row in rows:
         if str(row.get("Status", "Success")) != "Success":
@@ -206,9 +208,14 @@ def compare(job_path, results_dir, declaration_dir, configurations=None) -> Comp
                                vecto_distance_km=float(row["distance [km]"]), vmod=frame)
         for c in configs:
             model, options = CONFIGURATIONS[c]
+            if model == "vecto":
+                options = {**options, "co2": vecto_co2}
             sim = simulate(run.vehicle, cycle, whtc_weights=run.whtc_weights, model=model, model_options=options)
             energy = sim.summary["energy_kwh"]
-            result.co2_g_per_km[c] = sim.summary["co2_g_per_km"]
+            # Grams over VECTO's distance: VECTO's .vsum distance follows the cycle's positions,
+            # which run 0.01-0.05 % ahead of the distance its own speed trace drives (its log's
+            # "distance diverges"); the same km isolates the model from that bookkeeping.
+            result.co2_g_per_km[c] = sim.summary["co2_g"] / result.vecto_distance_km
             result.distance_km[c] = sim.summary["distance_km"]
             result.energy_kwh[c] = {col: sum(energy[t] for t in terms) for col, terms in ENERGY_TERMS.items()
                                     if col in result.vecto_energy_kwh}
@@ -219,7 +226,10 @@ def compare(job_path, results_dir, declaration_dir, configurations=None) -> Comp
 
 def plot(comparison: Comparison, out_dir) -> list[Path]:
     """Per run, like the paper's Fig. 13 and 14: engine power and cumulative fuel over time."""
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        _core.raise_input_error("plots", "need matplotlib (pip install matplotlib), or pass --no-plots")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -237,7 +247,7 @@ def plot(comparison: Comparison, out_dir) -> list[Path]:
         for c, steps in r.steps.items():
             mid = steps["time_s"] - steps["step_duration_s"] / 2
             ax_p.plot(mid, steps["engine_kw"], lw=0.5, alpha=0.8, label=c)
-            ax_f.plot(mid, np.cumsum(steps["fuel_rate_g_per_s"] * steps["step_duration_s"]) / 1000, label=c)
+            ax_f.plot(mid, np.cumsum(steps["fuel_map_rate_g_per_s"] * steps["step_duration_s"]) / 1000, label=c)
         ax_p.set_ylabel("engine power [kW]")
         ax_f.set_ylabel("cumulative fuel [kg]")
         ax_f.set_xlabel("time [s]")

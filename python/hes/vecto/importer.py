@@ -39,10 +39,30 @@ def _rows(points: dict, speed: str, torque: str, value: str) -> dict:
     return {k: [float(points[k][i]) for i in order] for k in (speed, torque, value)}
 
 
-def _loss_map(entry: dict, where: str) -> dict:
+def _loss_map(entry: dict, where: str, notes: list) -> dict:
+    """VECTO loss maps are scattered points; our rows need two points each. A point alone at its
+    speed is moved to the nearest row that lacks its torque (the 12t example has one such
+    point, 1250 rpm beside the 1200 rpm row that misses it), else dropped; both are noted."""
     if "efficiency" in entry:
         return {"efficiency": float(entry["efficiency"])}
-    return {"loss_map": _rows(entry, "input_speed_rpm", "input_torque_nm", "torque_loss_nm")}
+    points = _rows(entry, "input_speed_rpm", "input_torque_nm", "torque_loss_nm")
+    speeds = points["input_speed_rpm"]
+    count = {n: speeds.count(n) for n in speeds}
+    rows = sorted(n for n, c in count.items() if c >= 2)
+    kept = {"input_speed_rpm": [], "input_torque_nm": [], "torque_loss_nm": []}
+    for n, t, loss in zip(speeds, points["input_torque_nm"], points["torque_loss_nm"]):
+        if count[n] < 2:
+            target = min(rows, key=lambda r: abs(r - n)) if rows else None
+            taken = target is not None and all(not (n2 == target and t2 == t) for n2, t2 in zip(speeds, points["input_torque_nm"]))
+            notes.append(f"{where}: point ({n:g} rpm, {t:g} Nm) alone at its speed: "
+                         + (f"moved to the {target:g} rpm row" if taken else "dropped"))
+            if not taken:
+                continue
+            n = target
+        kept["input_speed_rpm"].append(n)
+        kept["input_torque_nm"].append(t)
+        kept["torque_loss_nm"].append(loss)
+    return {"loss_map": _rows(kept, "input_speed_rpm", "input_torque_nm", "torque_loss_nm")}
 
 
 def _digest(path: Path) -> str:
@@ -90,6 +110,7 @@ def load_job(job_path, declaration_dir) -> list[ImportedRun]:
         aux = tables.aux_power_w(segment.hdv_class, mission, technologies)
         for loading in LOADINGS:
             payload = loadings[loading]
+            notes: list = []
             vehicle = {
                 "format": "hes-vehicle",
                 "format_version": 1,
@@ -123,15 +144,16 @@ def load_job(job_path, declaration_dir) -> list[ImportedRun]:
                                         "motorway": float(eng["WHTC-Motorway"])},
                 },
                 "gearbox": {
-                    "gears": [{"ratio": float(r), **_loss_map(m, f"gear {i + 1}")}
+                    "gears": [{"ratio": float(r), **_loss_map(m, f"gear {i + 1} loss map", notes)}
                               for i, (r, m) in enumerate(zip(job.gear_ratios, job.gear_loss_maps))],
                     "torque_reserve": 0.2,
                     "shift_delay_s": 2.0,
                 },
-                "final_drive": {"ratio": float(job.axle_ratio), **_loss_map(job.axle_loss_map, "axle")},
+                "final_drive": {"ratio": float(job.axle_ratio), **_loss_map(job.axle_loss_map, "axle loss map", notes)},
                 "retarder": _retarder(job.retarder),
                 "auxiliaries": {"power_w": aux["total"]},
             }
+            vehicle["source"]["import_notes"] = notes
             runs.append(ImportedRun(mission.name, loading, payload, vehicle, tuple(tables.whtc_weights(mission)),
                                     mission.cycle_path, segment.hdv_class, sources))
     return runs

@@ -108,3 +108,13 @@ def test_command_line_bad_input_exits_2(args, hes_command, tmp_path):
     p = subprocess.run([hes_command, *args], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def test_against_vecto_22_results_with_its_mean_speed_steps():
+    results = VECTO / "40t-long-haul-truck" / "results-vecto-2.2"
+    if not results.exists():
+        pytest.skip(f"VECTO 2.2 results not found at {results}")
+    c = compare.compare(JOB_40T, results, DECLARATION, configurations=["vecto_gears"])
+    assert c.vecto_version == "2.2" and len(c.runs) == 6
+    assert c.mean_absolute_error_percent("vecto_gears") <= 0.3
+    assert c.max_absolute_error_percent("vecto_gears") <= 0.5

@@ -184,8 +184,10 @@ def compare(job_path, results_dir, declaration_dir, configurations=None) -> Comp
     rows = files.read_vsum(summaries[0])
     version_22 = any((row.get("Eair [kWh]") or 0) < 0 for row in rows)
     configs = configurations or list(CONFIGURATIONS)
-    # CO2 as the VECTO version that wrote the results counts it (notes 4.9).
-    vecto_co2 = "vecto_2.2" if version_22 else "vecto_3.0.1"
+    # What differs between the VECTO versions that wrote the results: the CO2 basis (notes 4.9),
+    # and 2.2's 1 Hz steps evaluate the driveline at the step's mean speed, 3.0.1 at its end
+    # speed (notes 7.3; for 2.2 inferred from its results, which the mean-speed scheme matches).
+    version_options = {"co2": "vecto_2.2", "step": "mean_speed"} if version_22 else {"co2": "vecto_3.0.1"}
     compared = []
     for row in rows:
         if str(row.get("Status", "Success")) != "Success":
@@ -209,7 +211,7 @@ def compare(job_path, results_dir, declaration_dir, configurations=None) -> Comp
         for c in configs:
             model, options = CONFIGURATIONS[c]
             if model == "vecto":
-                options = {**options, "co2": vecto_co2}
+                options = {**options, **version_options}
             sim = simulate(run.vehicle, cycle, whtc_weights=run.whtc_weights, model=model, model_options=options)
             energy = sim.summary["energy_kwh"]
             # Grams over VECTO's distance: VECTO's .vsum distance follows the cycle's positions,

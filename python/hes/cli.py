@@ -35,12 +35,13 @@ def _parser() -> argparse.ArgumentParser:
     vsub = vecto.add_subparsers(dest="vecto_command", parser_class=_OneLineParser)
     imp = vsub.add_parser("import", help="write a native vehicle file per mission and loading of a VECTO job")
     imp.add_argument("job", help="VECTO job file (.vecto)")
-    imp.add_argument("--declaration", required=True, help="VECTO declaration folder (segment table, wheels, aux tables)")
+    imp.add_argument("--declaration", default=None,
+                     help="VECTO declaration folder (segment table, wheels, aux tables); default $HES_VECTO_DECLARATION")
     imp.add_argument("--out", required=True, help="directory for the vehicle files")
     cmp_ = vsub.add_parser("compare", help="simulate VECTO's runs (speed, grade, gears from .vmod) and compare")
     cmp_.add_argument("job", help="VECTO job file (.vecto)")
     cmp_.add_argument("--results", required=True, help="folder with VECTO's .vsum and .vmod files for the job")
-    cmp_.add_argument("--declaration", required=True, help="VECTO declaration folder")
+    cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
     return p

@@ -175,7 +175,7 @@ def _vecto_energy(row: dict, version_22: bool) -> dict:
     return out
 
 
-def compare(job_path, results_dir, declaration_dir, configurations=None) -> Comparison:
+def compare(job_path, results_dir, declaration_dir=None, configurations=None) -> Comparison:
     job_path, results_dir = Path(job_path), Path(results_dir)
     runs = {(r.mission, r.loading): r for r in load_job(job_path, declaration_dir)}
     summaries = sorted(results_dir.glob("*.vsum"))

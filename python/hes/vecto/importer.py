@@ -69,10 +69,14 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def load_job(job_path, declaration_dir) -> list[ImportedRun]:
-    """Every (mission, loading) run the job implies, as native vehicles (dicts)."""
-    if declaration_dir is None:
-        _core.raise_input_error("declaration", "a VECTO declaration folder is needed (segment table, wheels, aux tables)")
+def load_job(job_path, declaration_dir=None) -> list[ImportedRun]:
+    """Every (mission, loading) run the job implies, as native vehicles (dicts). The VECTO
+    declaration folder (segment table, wheels, aux tables) is `declaration_dir`, else the
+    environment variable HES_VECTO_DECLARATION."""
+    declaration_dir = declaration_dir or os.environ.get("HES_VECTO_DECLARATION")
+    if not declaration_dir:
+        _core.raise_input_error("declaration", "a VECTO declaration folder is needed (segment table, wheels, aux tables): "
+                                               "pass it or set HES_VECTO_DECLARATION")
     job = files.read_job(job_path)
     tables = decl.Declaration(declaration_dir)
     veh, eng = job.vehicle, job.engine

@@ -107,6 +107,17 @@ void rated_point(const Curve1D& fl, double& speed, double& power) {
     }
 }
 
+// "coverage": "partial" marks a map imported from a tool that accepts maps not covering the
+// engine's range (VECTO); the range checks are then skipped and lookups extrapolate (bilinear) or
+// report the point as outside (triangulated).
+bool partial_coverage(const json& m, const std::string& path) {
+    if (!m.contains("coverage")) return false;
+    const json& c = m.at("coverage");
+    if (!c.is_string() || (c.get<std::string>() != "full" && c.get<std::string>() != "partial"))
+        throw InputError(join(path, "coverage"), "must be \"full\" or \"partial\"");
+    return c.get<std::string>() == "partial";
+}
+
 GearStage parse_stage(const json& j, const std::string& path, double ratio, double min_input_torque,
                       double max_input_torque) {
     const bool has_eff = j.contains("efficiency");
@@ -119,7 +130,8 @@ GearStage parse_stage(const json& j, const std::string& path, double ratio, doub
     }
     const std::string mp = join(path, "loss_map");
     const json& m = object(j, path, "loss_map");
-    check_keys(m, mp, {"input_speed_rpm", "input_torque_nm", "torque_loss_nm"});
+    check_keys(m, mp, {"input_speed_rpm", "input_torque_nm", "torque_loss_nm", "coverage"});
+    const bool partial = partial_coverage(m, mp);
     const auto speed = numbers(m, mp, "input_speed_rpm", kRpmToRadps);
     const auto torque = numbers(m, mp, "input_torque_nm");
     const auto loss = numbers(m, mp, "torque_loss_nm");
@@ -133,7 +145,7 @@ GearStage parse_stage(const json& j, const std::string& path, double ratio, doub
         const double lo = map.x()[map.row_begin(r)];
         const double hi = map.x()[map.row_begin(r) + map.row_size(r) - 1];
         const std::string row = " at " + std::to_string(map.row_s(r) / kRpmToRadps) + " rpm";
-        if (lo > min_input_torque + 1e-6 || hi < max_input_torque - 1e-6)
+        if (!partial && (lo > min_input_torque + 1e-6 || hi < max_input_torque - 1e-6))
             throw InputError(join(mp, "input_torque_nm"),
                              "must cover the driveline torque range [" + std::to_string(min_input_torque) + ", " +
                                  std::to_string(max_input_torque) + "] Nm" + row + ", covers [" + std::to_string(lo) +
@@ -178,7 +190,8 @@ Engine parse_engine(const json& j, const std::string& path) {
 
     const std::string mp = join(path, "fuel_map");
     const json& fm = object(j, path, "fuel_map");
-    check_keys(fm, mp, {"speed_rpm", "torque_nm", "fuel_g_per_h"});
+    check_keys(fm, mp, {"speed_rpm", "torque_nm", "fuel_g_per_h", "coverage"});
+    const bool partial = partial_coverage(fm, mp);
     const auto m_speed = numbers(fm, mp, "speed_rpm", kRpmToRadps);
     const auto m_torque = numbers(fm, mp, "torque_nm");
     const auto m_fuel = numbers(fm, mp, "fuel_g_per_h", 1.0 / 3.6e6);  // g/h -> kg/s
@@ -186,21 +199,23 @@ Engine parse_engine(const json& j, const std::string& path) {
         if (m_fuel[i] < 0) throw InputError(join(mp, "fuel_g_per_h"), "must not be negative, item " + std::to_string(i));
     e.fuel_map = RowMap(m_speed, m_torque, m_fuel, mp, true);
     const RowMap& map = e.fuel_map;
-    if (map.row_s(0) > e.idle_speed + 1e-9 || map.row_s(map.rows() - 1) < e.max_speed - 1e-9)
-        throw InputError(join(mp, "speed_rpm"), "must cover the full-load curve's speeds from idle to " +
-                                                    std::to_string(e.max_speed / kRpmToRadps) + " rpm");
-    for (std::size_t r = 0; r < map.rows(); ++r) {
-        const double w = map.row_s(r);
-        const double lo = map.x()[map.row_begin(r)];
-        const double hi = map.x()[map.row_begin(r) + map.row_size(r) - 1];
-        const double tf = e.full_load_torque(w), td = e.drag_torque(w);
-        const std::string at = " at " + std::to_string(w / kRpmToRadps) + " rpm";
-        if (hi < tf - 1e-6 * std::abs(tf) - 1e-6)
-            throw InputError(join(mp, "torque_nm"), "must reach the full-load torque " + std::to_string(tf) + " Nm" + at +
-                                                        ", reaches " + std::to_string(hi));
-        if (lo > td + 1e-6 * std::abs(td) + 1e-6)
-            throw InputError(join(mp, "torque_nm"), "must reach down to the drag torque " + std::to_string(td) + " Nm" +
-                                                        at + ", starts at " + std::to_string(lo));
+    if (!partial) {
+        if (map.row_s(0) > e.idle_speed + 1e-9 || map.row_s(map.rows() - 1) < e.max_speed - 1e-9)
+            throw InputError(join(mp, "speed_rpm"), "must cover the full-load curve's speeds from idle to " +
+                                                        std::to_string(e.max_speed / kRpmToRadps) + " rpm");
+        for (std::size_t r = 0; r < map.rows(); ++r) {
+            const double w = map.row_s(r);
+            const double lo = map.x()[map.row_begin(r)];
+            const double hi = map.x()[map.row_begin(r) + map.row_size(r) - 1];
+            const double tf = e.full_load_torque(w), td = e.drag_torque(w);
+            const std::string at = " at " + std::to_string(w / kRpmToRadps) + " rpm";
+            if (hi < tf - 1e-6 * std::abs(tf) - 1e-6)
+                throw InputError(join(mp, "torque_nm"), "must reach the full-load torque " + std::to_string(tf) + " Nm" + at +
+                                                            ", reaches " + std::to_string(hi));
+            if (lo > td + 1e-6 * std::abs(td) + 1e-6)
+                throw InputError(join(mp, "torque_nm"), "must reach down to the drag torque " + std::to_string(td) + " Nm" +
+                                                            at + ", starts at " + std::to_string(lo));
+        }
     }
 
     const std::string wp = join(path, "whtc_correction");

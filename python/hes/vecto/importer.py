@@ -33,6 +33,13 @@ class ImportedRun:
         return f"{self.mission}_{self.loading}"
 
 
+def _cda(vehicle: dict, hdv_class, mission: str) -> float:
+    """CdA2 (without trailer) applies to classes 4 and 9 on the missions other than Long Haul (notes 1.3)."""
+    if str(hdv_class) in ("4", "9") and mission != "LongHaul" and vehicle.get("CdA2"):
+        return float(vehicle["CdA2"])
+    return float(vehicle["CdA"])
+
+
 def _rows(points: dict, speed: str, torque: str, value: str) -> dict:
     """Map points sorted into rows of increasing speed, torques increasing within a row."""
     order = sorted(range(len(points[speed])), key=lambda i: (points[speed][i], points[torque][i]))
@@ -129,7 +136,7 @@ def load_job(job_path, declaration_dir=None) -> list[ImportedRun]:
                     "curb_mass_kg": curb_kg,
                     "max_payload_kg": max(full_kg, payload),
                     "payload_fraction": payload / max(full_kg, payload) if max(full_kg, payload) > 0 else 0.0,
-                    "cda_m2": float(veh["CdA"]),
+                    "cda_m2": _cda(veh, segment.hdv_class, mission.name),
                     "crosswind_correction": "vecto_declaration",
                     "rolling_resistance_coefficient": rrc_weighted,
                     "tyre_dynamic_radius_m": rdyn_m,
@@ -157,10 +164,40 @@ def load_job(job_path, declaration_dir=None) -> list[ImportedRun]:
                 "retarder": _retarder(job.retarder),
                 "auxiliaries": {"power_w": aux["total"]},
             }
+            _accept_vecto_coverage(vehicle, notes)
             vehicle["source"]["import_notes"] = notes
             runs.append(ImportedRun(mission.name, loading, payload, vehicle, tuple(tables.whtc_weights(mission)),
                                     mission.cycle_path, segment.hdv_class, sources))
     return runs
+
+
+def _map_at(vehicle: dict, field: str):
+    """The map object a core error field points at, e.g. gearbox.gears[3].loss_map.input_torque_nm."""
+    if field.startswith("engine.fuel_map"):
+        return vehicle["engine"]["fuel_map"]
+    if field.startswith("final_drive.loss_map"):
+        return vehicle["final_drive"]["loss_map"]
+    if field.startswith("gearbox.gears[") and ".loss_map" in field:
+        return vehicle["gearbox"]["gears"][int(field[len("gearbox.gears["):field.index("]")])]["loss_map"]
+    return None
+
+
+def _accept_vecto_coverage(vehicle: dict, notes: list) -> None:
+    """VECTO accepts maps that do not cover the whole engine range (it applies no loss, or
+    yields no fuel value, outside them); the native format requires coverage unless a map says
+    "coverage": "partial". Mark exactly the maps the core's validation finds short, and note it."""
+    for _ in range(32):
+        try:
+            _core.load_vehicle_json(json.dumps(vehicle))
+            return
+        except _core.InputError as e:
+            target = _map_at(vehicle, e.field)
+            coverage_problem = any(w in e.reason for w in ("must cover", "must reach"))
+            if target is None or not coverage_problem or target.get("coverage") == "partial":
+                raise
+            target["coverage"] = "partial"
+            notes.append(f"{e.field.rsplit('.', 1)[0]}: does not cover the engine's range ({e.reason}); "
+                         f"kept as VECTO reads it (coverage partial)")
 
 
 def _retarder(retarder) -> dict:

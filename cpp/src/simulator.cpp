@@ -101,15 +101,23 @@ public:
     double rolling_resistance_coefficient() const { return crr_; }
     double engine_inertia() const { return inertia_; }
     int fuel_map_outside_steps() const { return fuel_outside_; }
-    // The VECTO step scheme takes the engine's inertia power from consecutive end speeds.
-    void set_previous_engine_speed(double w) { previous_engine_speed_ = w; }
+    // Per step: its length, and the engine speed the previous step ended at (the VECTO step
+    // scheme takes the engine's inertia power from consecutive end speeds).
+    void begin_step(double dt, double previous_engine_speed) {
+        step_dt_ = dt;
+        previous_engine_speed_ = previous_engine_speed;
+    }
 
     // Engine at idle carrying the auxiliaries only, vehicle at rest.
     OperatingPoint standstill() {
         OperatingPoint op;
         op.engine_speed = e_.idle_speed;
         op.engine_torque = v_.aux_power_w / e_.idle_speed;
-        if (o_.step == StepScheme::VectoEndOfStep) add_vecto_inertia(op, 0.0);
+        if (o_.step == StepScheme::VectoEndOfStep) {
+            // At rest the engine returns to idle; the energy of that change is the inertia term.
+            op.p[kEngineInertia] = inertia_ * (op.engine_speed * op.engine_speed - previous_engine_speed_ * previous_engine_speed_) / (2 * step_dt_);
+            op.engine_torque += op.p[kEngineInertia] / op.engine_speed;
+        }
         op.full_load = e_.full_load_torque(e_.idle_speed, cur_.full_load);
         op.drag = e_.drag_torque(e_.idle_speed, cur_.drag);
         op.p[kAuxiliaries] = v_.aux_power_w;
@@ -269,13 +277,6 @@ private:
         return op;
     }
 
-    void add_vecto_inertia(OperatingPoint& op, double) {
-        // At rest the engine returns to idle; the energy of that change is the inertia term.
-        const double w = op.engine_speed;
-        op.p[kEngineInertia] = inertia_ * (w * w - previous_engine_speed_ * previous_engine_speed_) / (2 * step_dt_);
-        op.engine_torque += op.p[kEngineInertia] / w;
-    }
-
     double extrapolated_crosswind(double v, double held) const {
         const auto& x = v_.crosswind_factor.x();
         const auto& y = v_.crosswind_factor.y();
@@ -311,15 +312,11 @@ private:
         return rt.ratio * rt.loss_torque(rt.ratio * shaft_speed, cur_.retarder);
     }
 
-public:
-    double step_dt_ = 1.0;  // current step length, for the standstill inertia term
-
-private:
     const Vehicle& v_;
     const Engine& e_;
     const ModelOptions& o_;
     Cursors cur_;
-    double crr_ = 0, inertia_ = 0, vecto_clutch_k_ = 0, previous_engine_speed_ = 0;
+    double crr_ = 0, inertia_ = 0, vecto_clutch_k_ = 0, previous_engine_speed_ = 0, step_dt_ = 1.0;
     std::unique_ptr<TriangulatedStage> fd_tri_;
     std::vector<std::unique_ptr<TriangulatedStage>> gear_tri_;
     TriangulatedMap fuel_tri_;
@@ -504,6 +501,7 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
     double v = cycle.speed_mps[0];
     double distance_m = 0;
     int gear = 0;  // 0: no gear engaged (at rest)
+    double previous_engine_speed = eng.idle_speed;
     double last_shift_s = cycle.time_s[0];
 
     for (std::size_t k = 0; k < n; ++k) {
@@ -513,7 +511,7 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         double v1 = target;
         OperatingPoint op;
         bool shifted = false;
-        solver.step_dt_ = dt;
+        solver.begin_step(dt, previous_engine_speed);
         if (v <= 0 && v1 <= 0) {
             op = solver.standstill();
             gear = 0;
@@ -568,7 +566,7 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         const double fuel_map_rate = solver.fuel_rate(op);
         const double fuel_rate = fuel_map_rate * cf;
         const double co2_rate = (co2_from_map ? fuel_map_rate : fuel_rate) * co2_per_fuel;
-        solver.set_previous_engine_speed(op.engine_speed);
+        previous_engine_speed = op.engine_speed;
         const double deficit = target - v1;
         accumulate(res.total, op, dt, step_distance, deficit, fuel_map_rate * dt, fuel_rate * dt, co2_rate * dt, shifted);
         if (phase >= 0)

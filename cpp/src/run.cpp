@@ -27,14 +27,18 @@ std::string read_file(const std::string& path, const char* role) {
 
 double nan_if(bool missing, double v) { return missing ? std::numeric_limits<double>::quiet_NaN() : v; }
 
+// Eq. 20 with HC and CO neglected, km/L = SW_carbon / (0.273 CO2 g/km), with the CO2 of the
+// (WHTC-corrected) fuel by the carbon balance, so that the economy follows the fuel under every
+// CO2 basis option.
+double diesel_km_per_l(double fuel_g_per_km) { return kDieselCarbonPerLitre / (0.273 * kCo2PerDiesel * fuel_g_per_km); }
+
 json summary_object(const Summary& s, const RunOutput& out) {
     const bool diesel = out.result.fuel == FuelType::Diesel;
     const double km = s.distance_km;
     const double fuel_g_per_km = km > 0 ? s.fuel_g / km : NAN;
     const double co2_g_per_km = km > 0 ? s.co2_g / km : NAN;
     const double payload_t = out.result.payload_kg * 1e-3;
-    // Eq. 20 with HC and CO neglected: km/L = SW_carbon / (0.273 * CO2 g/km).
-    const double km_per_l = diesel ? kDieselCarbonPerLitre / (0.273 * co2_g_per_km) : NAN;
+    const double km_per_l = diesel ? diesel_km_per_l(fuel_g_per_km) : NAN;
     const double km_per_nm3 = diesel ? NAN : kCngDensityNormal * 1e3 / fuel_g_per_km;
     json j;
     if (!s.phase.empty()) j["phase"] = s.phase;
@@ -206,7 +210,7 @@ std::string summary_text(const RunOutput& out) {
     line(s, "cycle");
     for (const auto& p : out.result.phases) line(p, p.phase.c_str());
     if (out.vehicle.engine.fuel == FuelType::Diesel && km > 0) {
-        const double km_per_l = kDieselCarbonPerLitre / (0.273 * s.co2_g / km);
+        const double km_per_l = diesel_km_per_l(s.fuel_g / km);
         std::snprintf(buf, sizeof buf, "  fuel economy %.3f km/L (%.2f L/100 km)\n", km_per_l, 100.0 / km_per_l);
         text += buf;
     }

@@ -352,7 +352,7 @@ public:
             const OperatingPoint q = s_.solve(v0, v1, dt, grade, g);
             if (q.clutch == kClutchEngaged && q.feasible &&
                 q.gearbox_input_speed >= gb_.shift[g - 1].downshift_threshold * v_.engine.rated_speed &&
-                q.engine_torque <= (1 - gb_.torque_reserve) * q.full_load)
+                q.engine_torque <= (1 - gb_.shift[g - 1].torque_reserve) * q.full_load)
                 return g;
         }
         return 1;
@@ -378,17 +378,18 @@ public:
                 return lg;
             }
         }
-        if (since_shift < gb_.shift_delay_s - 1e-9 || now.clutch != kClutchEngaged) return g;
+        const GearShiftParameters& rule = gb_.shift[g - 1];
+        if (since_shift < rule.shift_delay_s - 1e-9 || now.clutch != kClutchEngaged) return g;
         const double n_norm = now.gearbox_input_speed / e.rated_speed;
-        if (g > 1 && n_norm < gb_.shift[g - 1].downshift_threshold) {
+        if (g > 1 && n_norm < rule.downshift_threshold) {
             const OperatingPoint q = s_.solve(v0, v1, dt, grade, g - 1);
             if (q.gearbox_input_speed <= e.max_speed) return g - 1;
             return g;
         }
-        if (g < gears() && n_norm > gb_.shift[g - 1].upshift_threshold) {
-            if (gb_.skip_gears && gears() > 7 && g + 2 <= gears() && upshift_ok(v0, v1, dt, grade, g + 2, gb_.skip_gear_torque_reserve))
+        if (g < gears() && n_norm > rule.upshift_threshold) {
+            if (gb_.skip_gears && gears() > 7 && g + 2 <= gears() && upshift_ok(v0, v1, dt, grade, g + 2, rule.skip_gear_torque_reserve))
                 return g + 2;
-            if (upshift_ok(v0, v1, dt, grade, g + 1, gb_.torque_reserve)) return g + 1;
+            if (upshift_ok(v0, v1, dt, grade, g + 1, rule.torque_reserve)) return g + 1;
         }
         return g;
     }

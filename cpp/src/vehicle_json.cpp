@@ -273,12 +273,21 @@ Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
         const std::string p = gp + "[" + std::to_string(i) + "]";
         const json& gj = gears[i];
         if (!gj.is_object()) throw InputError(p, "must be an object");
-        check_keys(gj, p, {"ratio", "efficiency", "loss_map", "upshift_threshold", "downshift_threshold"});
+        check_keys(gj, p, {"ratio", "efficiency", "loss_map", "upshift_threshold", "downshift_threshold", "torque_reserve",
+                           "skip_gear_torque_reserve", "shift_delay_s"});
         const double ratio = positive(gj, p, "ratio");
         if (i > 0 && !(ratio < g.gears.back().ratio()))
             throw InputError(join(p, "ratio"), "gear ratios must decrease from gear 1 upwards");
         g.gears.push_back(parse_stage(gj, p, ratio, tdrag, tmax));
-        GearShiftParameters s{number_or(gj, p, "upshift_threshold", -1), number_or(gj, p, "downshift_threshold", -1)};
+        GearShiftParameters s;
+        s.upshift_threshold = number_or(gj, p, "upshift_threshold", -1);
+        s.downshift_threshold = number_or(gj, p, "downshift_threshold", -1);
+        s.torque_reserve = number_or(gj, p, "torque_reserve", -1);
+        s.skip_gear_torque_reserve = number_or(gj, p, "skip_gear_torque_reserve", -1);
+        s.shift_delay_s = number_or(gj, p, "shift_delay_s", -1);
+        if (gj.contains("torque_reserve")) check_range(s.torque_reserve, join(p, "torque_reserve"), 0.0, 0.9);
+        if (gj.contains("skip_gear_torque_reserve")) check_range(s.skip_gear_torque_reserve, join(p, "skip_gear_torque_reserve"), 0.0, 0.95);
+        if (gj.contains("shift_delay_s")) check_range(s.shift_delay_s, join(p, "shift_delay_s"), 0.0, 60.0);
         if (gj.contains("upshift_threshold")) check_range(s.upshift_threshold, join(p, "upshift_threshold"), 0.0, 1.5);
         if (gj.contains("downshift_threshold")) check_range(s.downshift_threshold, join(p, "downshift_threshold"), 0.0, 1.5);
         if (s.upshift_threshold >= 0 && s.downshift_threshold >= 0 && s.downshift_threshold >= s.upshift_threshold)
@@ -294,6 +303,14 @@ Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
     check_range(g.start_torque_reserve, join(path, "start_torque_reserve"), 0.0, 0.9);
     g.shift_delay_s = number_or(j, path, "shift_delay_s", 2.0);
     check_range(g.shift_delay_s, join(path, "shift_delay_s"), 0.0, 60.0);
+    for (std::size_t i = 0; i < g.shift.size(); ++i) {  // per-gear values default to the box's
+        GearShiftParameters& s = g.shift[i];
+        if (s.torque_reserve < 0) s.torque_reserve = g.torque_reserve;
+        if (s.skip_gear_torque_reserve < 0) s.skip_gear_torque_reserve = g.skip_gear_torque_reserve;
+        if (s.shift_delay_s < 0) s.shift_delay_s = g.shift_delay_s;
+        if (s.skip_gear_torque_reserve < s.torque_reserve)
+            throw InputError(gp + "[" + std::to_string(i) + "].skip_gear_torque_reserve", "must not be below torque_reserve");
+    }
     if (j.contains("start_gear")) {
         const json& sg = j.at("start_gear");
         if (!sg.is_number_integer() || sg.get<long>() < 0 || sg.get<long>() > static_cast<long>(g.gears.size()))

@@ -106,3 +106,19 @@ TEST(Retry, UnderpoweredTruckFallsBehindNeverExceedsFullLoadAndCatchesUp) {
     EXPECT_LT(res.total.distance_km, target_km - 0.5);
     EXPECT_LT(std::abs(res.total.ledger_residual_kwh()), 1e-9 * res.total.engine_positive_kwh);
 }
+
+TEST(Shifting, PerGearShiftDelayOverridesTheGearboxDefault) {
+    auto j = hes_test::simple_vehicle(6);
+    j["gearbox"]["gears"][1]["shift_delay_s"] = 8.0;  // stay at least 8 s in 2nd
+    const hes::Vehicle v = hes::load_vehicle_json(j.dump());
+    EXPECT_DOUBLE_EQ(v.gearbox.shift[1].shift_delay_s, 8.0);
+    EXPECT_DOUBLE_EQ(v.gearbox.shift[2].shift_delay_s, 2.0);
+    const auto list = shifts(hes::simulate(v, demo()));
+    int checked = 0;
+    for (std::size_t i = 1; i < list.size(); ++i)
+        if (list[i].from == 2 && list[i - 1].to == 2 && !list[i].emergency) {
+            EXPECT_GE(list[i].time_s - list[i - 1].time_s, 8.0 - 1e-9) << list[i].time_s;
+            ++checked;
+        }
+    EXPECT_GT(checked, 0);
+}

@@ -138,3 +138,14 @@ def test_bad_arguments(kwargs, field):
         hes.simulate(**kwargs)
     assert err.value.field == field
     assert isinstance(err.value, ValueError)
+
+
+def test_cng_vehicle_uses_its_carbon_factor_and_reports_gas_volume(data_dir):
+    spec = json.loads((data_dir / "small_vehicle.json").read_text())
+    spec["engine"]["fuel"] = "cng"
+    s = hes.simulate(spec, record_steps=False).summary
+    assert s["co2_g"] == pytest.approx(2.772 * s["fuel_g"], rel=1e-12)
+    assert s["fuel_l_per_100km"] is None and s["fuel_economy_km_per_l"] is None
+    # Methane at 0 degC, 101.325 kPa: 0.7168 kg/Nm3.
+    assert s["fuel_nm3_per_100km"] == pytest.approx(s["fuel_g_per_km"] * 100 / 716.8, rel=1e-12)
+    assert s["fuel_economy_km_per_nm3"] * s["fuel_nm3_per_100km"] == pytest.approx(100, rel=1e-12)

@@ -48,9 +48,14 @@ private:
     RowMap input_by_output_; // (w_in, T_out) -> T_in, the inverse built at load time
 };
 
+// Shift parameters of one gear (paper 2.2.2.4); the reserves and the delay default to the
+// gearbox-level values.
 struct GearShiftParameters {
-    double upshift_threshold = 0;    // upshift when n_engine / n_rated rises above this
-    double downshift_threshold = 0;  // downshift when n_engine / n_rated falls below this
+    double upshift_threshold = 0;         // upshift when n_engine / n_rated rises above this
+    double downshift_threshold = 0;       // downshift when n_engine / n_rated falls below this
+    double torque_reserve = 0.2;          // fraction of full load kept free after an upshift from this gear
+    double skip_gear_torque_reserve = 0.35;
+    double shift_delay_s = 2.0;           // minimum time in this gear before a normal shift
 };
 
 struct Engine {

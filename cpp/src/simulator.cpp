@@ -1,6 +1,7 @@
 #include "hes/simulator.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -422,7 +423,9 @@ private:
     StepSolver& s_;
 };
 
-double whtc_factor(const Engine& e, const Options& o, const std::string& phase) {
+double whtc_factor(const Engine& e, const Options& o, std::string phase) {
+    // Phase names match whatever their case ("Urban", "urban").
+    std::transform(phase.begin(), phase.end(), phase.begin(), [](unsigned char c) { return std::tolower(c); });
     const bool by_phase = o.model.whtc == WhtcWeighting::ByPhase;
     if (by_phase && phase == "urban") return e.whtc_urban;
     if (by_phase && phase == "rural") return e.whtc_rural;

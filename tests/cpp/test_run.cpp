@@ -77,3 +77,20 @@ TEST(Run, MissingFilesAreInputErrors) {
     rq.cycle_path = "/nonexistent/cycle.csv";
     EXPECT_THROW(hes::run(rq), hes::InputError);
 }
+
+TEST(Run, WhtcCorrectionByPhaseWhateverTheCaseAndByWeightsElsewhere) {
+    const hes::Vehicle v = hes::load_vehicle_json(hes::default_vehicle_json());  // CF 0.99 / 0.99 / 1.01
+    hes::CycleColumns c;
+    for (int t = 0; t <= 300; ++t) {
+        c.time_s.push_back(t);
+        c.speed_kmh.push_back(t < 5 ? 0.0 : 50.0 + 20.0 * std::sin(t / 30.0));
+        c.phase.push_back(t < 100 ? "Urban" : t < 200 ? "MOTORWAY" : "test track");
+    }
+    hes::Options o;
+    hes::set_whtc_weights(o, 0.2, 0.3, 0.5);
+    const auto r = hes::simulate(v, hes::build_cycle(c), o);
+    ASSERT_EQ(r.phases.size(), 3u);
+    EXPECT_NEAR(r.phases[0].fuel_g / r.phases[0].fuel_map_g, 0.99, 1e-12);
+    EXPECT_NEAR(r.phases[1].fuel_g / r.phases[1].fuel_map_g, 1.01, 1e-12);
+    EXPECT_NEAR(r.phases[2].fuel_g / r.phases[2].fuel_map_g, 0.2 * 0.99 + 0.3 * 0.99 + 0.5 * 1.01, 1e-12);
+}

@@ -147,7 +147,7 @@ std::string summary_json(const RunOutput& out) {
 }
 
 std::string steps_csv(const RunOutput& out) {
-    const Eigen::ArrayXXd& s = out.result.steps;
+    const StepTable& s = out.result.steps;
     std::string csv;
     csv.reserve(static_cast<std::size_t>(s.rows()) * 300 + 1024);
     for (int c = 0; c < kStepColumnCount; ++c) {

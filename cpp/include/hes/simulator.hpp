@@ -97,8 +97,11 @@ struct Summary {
     double ledger_residual_kwh() const;
 };
 
+// One row per step, written row by row in the hot loop, so stored row-major.
+using StepTable = Eigen::Array<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
 struct Result {
-    Eigen::ArrayXXd steps;       // steps x kStepColumnCount (empty when !record_steps)
+    StepTable steps;             // steps x kStepColumnCount (empty when !record_steps)
     Summary total;
     std::vector<Summary> phases; // in order of first appearance
     double payload_kg = 0, mass_kg = 0;

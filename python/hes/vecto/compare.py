@@ -35,6 +35,8 @@ ENERGY_TERMS = {
     "EposICE [kWh]": ("engine_positive",),
     "EnegICE [kWh]": ("engine_negative",),
 }
+# Split of VECTO's Etransm, integrated from its modal data: .vmod column -> our energy term.
+MODAL_TERMS = {"Ploss GB [kW]": "gearbox_loss", "Ploss Diff [kW]": "axle_loss"}
 LOADING_KEYS = {"empty": "empty", "reference": "ref", "full": "full"}
 
 
@@ -77,6 +79,7 @@ def cycle_from_vmod(vmod) -> dict:
 
 @dataclass
 class RunComparison:
+    vehicle: str
     mission: str
     loading: str
     mass_kg: float
@@ -115,11 +118,11 @@ class Comparison:
         """The Table-6-style comparison and, per run, the energy terms side by side."""
         configs = list(CONFIGURATIONS)
         lines = [f"HES vs VECTO {self.vecto_version}: {self.job}", "",
-                 "| cycle | loading | mass [kg] | VECTO CO2 [g/km] | " + " | ".join(f"{c} [g/km] | err [%]" for c in configs) + " |",
-                 "|---|---|---|---|" + "---|---|" * len(configs)]
+                 "| vehicle | cycle | loading | mass [kg] | VECTO CO2 [g/km] | " + " | ".join(f"{c} [g/km] | err [%]" for c in configs) + " |",
+                 "|---|---|---|---|---|" + "---|---|" * len(configs)]
         for r in self.runs:
             cells = " | ".join(f"{r.co2_g_per_km[c]:.2f} | {r.error_percent(c):+.2f}" for c in configs)
-            lines.append(f"| {r.mission} | {r.loading} | {r.mass_kg:.0f} | {r.vecto_co2_g_per_km:.2f} | {cells} |")
+            lines.append(f"| {r.vehicle} | {r.mission} | {r.loading} | {r.mass_kg:.0f} | {r.vecto_co2_g_per_km:.2f} | {cells} |")
         lines.append("")
         for c in configs:
             lines.append(f"{c}: mean absolute error {self.mean_absolute_error_percent(c):.3f} %, "
@@ -134,7 +137,7 @@ class Comparison:
                     ours = r.energy_kwh[c][term]
                     diff = 100 * (ours - vecto) / abs(vecto) if abs(vecto) > 1e-9 else float("nan")
                     cells.append(f"{ours:.3f} | {diff:+.2f}")
-                lines.append(f"| {term.split(' ')[0]} | {vecto:.3f} | " + " | ".join(cells) + " |")
+                lines.append(f"| {term.replace(' [kWh]', '')} | {vecto:.3f} | " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 
     def to_dict(self) -> dict:
@@ -144,7 +147,7 @@ class Comparison:
             "summary": {c: {"mean_absolute_error_percent": self.mean_absolute_error_percent(c),
                             "max_absolute_error_percent": self.max_absolute_error_percent(c),
                             "r_squared": self.r_squared(c)} for c in CONFIGURATIONS},
-            "runs": [{"mission": r.mission, "loading": r.loading, "mass_kg": r.mass_kg,
+            "runs": [{"vehicle": r.vehicle, "mission": r.mission, "loading": r.loading, "mass_kg": r.mass_kg,
                       "vecto_co2_g_per_km": r.vecto_co2_g_per_km, "co2_g_per_km": r.co2_g_per_km,
                       "error_percent": {c: r.error_percent(c) for c in r.co2_g_per_km},
                       "vecto_energy_kwh": r.vecto_energy_kwh, "energy_kwh": r.energy_kwh,
@@ -205,9 +208,16 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None) ->
         vmod_path = _find_vmod(results_dir, job_path.stem, run.mission, run.loading)
         frame = files.read_vmod(vmod_path)
         cycle = cycle_from_vmod(frame)
-        result = RunComparison(run.mission, run.loading, float(row["Mass [kg]"]) + loading_kg, float(row["CO2 [g/km]"]),
+        category = run.vehicle["vehicle"]["category"].replace("_", " ")
+        result = RunComparison(f"class {run.hdv_class} {category}", run.mission, run.loading,
+                               float(row["Mass [kg]"]) + loading_kg, float(row["CO2 [g/km]"]),
                                vecto_energy_kwh=_vecto_energy(row, version_22),
                                vecto_distance_km=float(row["distance [km]"]), vmod=frame)
+        step_s = _column(frame, "dt", vmod_path, required=False)
+        step_s = np.ones(len(frame)) if step_s is None else step_s
+        for column, term in MODAL_TERMS.items():
+            if column in frame.columns:
+                result.vecto_energy_kwh[f"{column.split(' [')[0]} (vmod) [kWh]"] = float(np.nansum(frame[column] * step_s) / 3600)
         for c in configs:
             model, options = CONFIGURATIONS[c]
             if model == "vecto":
@@ -221,6 +231,10 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None) ->
             result.distance_km[c] = sim.summary["distance_km"]
             result.energy_kwh[c] = {col: sum(energy[t] for t in terms) for col, terms in ENERGY_TERMS.items()
                                     if col in result.vecto_energy_kwh}
+            for column, term in MODAL_TERMS.items():
+                key = f"{column.split(' [')[0]} (vmod) [kWh]"
+                if key in result.vecto_energy_kwh:
+                    result.energy_kwh[c][key] = energy[term]
             result.steps[c] = sim.steps
         compared.append(result)
     return Comparison(job_path.name, "2.2" if version_22 else "3.0.1", compared)

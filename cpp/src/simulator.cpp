@@ -61,6 +61,14 @@ TriangulatedStage triangulate_stage(const GearStage& g, const std::string& field
     return t;
 }
 
+// What the engine did before the current step.
+struct EngineHistory {
+    double speed = 0;                 // rad/s at the end of the previous step
+    double power = 0;                 // W over the previous step
+    double neutral_elapsed_s = 0;     // time in the current traction interruption so far
+    double power_before_neutral = 0;  // W of the last step before it
+};
+
 struct Cursors {
     std::size_t full_load = 0, drag = 0, crosswind = 0, retarder = 0, fuel_tri = 0;
     RowMapCursor fuel, final_drive;
@@ -102,11 +110,13 @@ public:
     double rolling_resistance_coefficient() const { return crr_; }
     double engine_inertia() const { return inertia_; }
     int fuel_map_outside_steps() const { return fuel_outside_; }
-    // Per step: its length, and the engine speed the previous step ended at (the VECTO step
-    // scheme takes the engine's inertia power from consecutive end speeds).
-    void begin_step(double dt, double previous_engine_speed) {
+    // Per step: its length and the engine's history (the VECTO step scheme takes the inertia
+    // power from consecutive end speeds; its idle controller needs the time since the gearbox
+    // went to neutral and the engine power just before).
+    void begin_step(double dt, const EngineHistory& h) {
         step_dt_ = dt;
-        previous_engine_speed_ = previous_engine_speed;
+        previous_engine_speed_ = h.speed;
+        history_ = h;
     }
 
     // Engine at idle carrying the auxiliaries only, vehicle at rest.
@@ -268,14 +278,41 @@ private:
         op.p[kTractionShortfall] = std::min(0.0, surplus) * w_wheel;
         op.p[kAxleLoss] = t_fd_in * w_fd_in - t_fd_out * w_wheel;
         op.p[kRetarderLoss] = t_ret_out * w_fd_in;
-        // The engine holds its speed on the auxiliaries (VECTO's idle controller at first).
-        op.engine_speed = o_.step == StepScheme::VectoEndOfStep ? std::max(e_.idle_speed, previous_engine_speed_) : e_.idle_speed;
-        op.engine_torque = v_.aux_power_w / op.engine_speed;
+        op.feasible = true;
+        if (o_.step != StepScheme::VectoEndOfStep) {  // the paper: the disengaged engine idles
+            op.engine_speed = e_.idle_speed;
+            op.engine_torque = v_.aux_power_w / op.engine_speed;
+            op.p_engine = v_.aux_power_w;
+        } else {
+            vecto_idle_controller(op);
+        }
         op.full_load = e_.full_load_torque(op.engine_speed, cur_.full_load);
         op.drag = e_.drag_torque(op.engine_speed, cur_.drag);
-        op.p_engine = v_.aux_power_w;
-        op.feasible = true;
         return op;
+    }
+
+    // VECTO's idle controller in a traction interruption (notes 4.7): a power target falling from
+    // the power before the shift to the drag power within 4/3 s; while it exceeds the aux power
+    // the engine holds its speed, then it runs down (not below idle), at most along the drag curve.
+    void vecto_idle_controller(OperatingPoint& op) {
+        const double w0 = std::max(e_.idle_speed, previous_engine_speed_), dt = step_dt_;
+        const double p0 = history_.neutral_elapsed_s > 0 ? history_.power_before_neutral : history_.power;
+        const double p_drag = e_.drag_torque(w0, cur_.drag) * w0;
+        const double t = history_.neutral_elapsed_s + dt;
+        const double target = (p0 - p_drag) * std::max(1 - 0.75 * t, 0.0) + p_drag;
+        const double p_aux = v_.aux_power_w;
+        double w = w0;
+        if (target - p_aux <= 0 && inertia_ > 0) {
+            w = std::max(e_.idle_speed, w0 + (target - p_aux) / w0 / inertia_ * dt);
+            // No faster than the drag curve lets it run down.
+            const double w_drag_sq = w0 * w0 + 2 * dt * (p_drag - p_aux) / inertia_;
+            if (w_drag_sq > 0 && w * w < w_drag_sq) w = std::max(e_.idle_speed, std::sqrt(w_drag_sq));
+        }
+        op.engine_speed = w;
+        op.p[kEngineInertia] = inertia_ * (w * w - w0 * w0) / (2 * dt);
+        op.p_engine = p_aux + op.p[kEngineInertia];
+        op.engine_torque = op.p_engine / w;
+        op.fuel_cut = op.engine_torque <= e_.drag_torque(w, cur_.drag) + 1e-9;
     }
 
     double extrapolated_crosswind(double v, double held) const {
@@ -318,6 +355,7 @@ private:
     const ModelOptions& o_;
     Cursors cur_;
     double crr_ = 0, inertia_ = 0, vecto_clutch_k_ = 0, previous_engine_speed_ = 0, step_dt_ = 1.0;
+    EngineHistory history_;
     std::unique_ptr<TriangulatedStage> fd_tri_;
     std::vector<std::unique_ptr<TriangulatedStage>> gear_tri_;
     TriangulatedMap fuel_tri_;
@@ -505,7 +543,8 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
     double v = cycle.speed_mps[0];
     double distance_m = 0;
     int gear = 0;  // 0: no gear engaged (at rest)
-    double previous_engine_speed = eng.idle_speed;
+    EngineHistory history;
+    history.speed = eng.idle_speed;
     double last_shift_s = cycle.time_s[0];
 
     for (std::size_t k = 0; k < n; ++k) {
@@ -515,7 +554,7 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         double v1 = target;
         OperatingPoint op;
         bool shifted = false;
-        solver.begin_step(dt, previous_engine_speed);
+        solver.begin_step(dt, history);
         if (v <= 0 && v1 <= 0) {
             op = solver.standstill();
             gear = 0;
@@ -570,7 +609,11 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         const double fuel_map_rate = solver.fuel_rate(op);
         const double fuel_rate = fuel_map_rate * cf;
         const double co2_rate = (co2_from_map ? fuel_map_rate : fuel_rate) * co2_per_fuel;
-        previous_engine_speed = op.engine_speed;
+        const bool in_neutral = op.gear == 0 && v + v1 > 0;
+        if (in_neutral && history.neutral_elapsed_s == 0) history.power_before_neutral = history.power;
+        history.neutral_elapsed_s = in_neutral ? history.neutral_elapsed_s + dt : 0.0;
+        history.speed = op.engine_speed;
+        history.power = op.p_engine;
         const double deficit = target - v1;
         accumulate(res.total, op, dt, step_distance, deficit, fuel_map_rate * dt, fuel_rate * dt, co2_rate * dt, shifted);
         if (phase >= 0)

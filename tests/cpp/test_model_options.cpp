@@ -121,3 +121,23 @@ TEST(ModelOptions, TriangulatedFuelMapStaysCloseToBilinearAndCo2BasisFollowsTheC
     const auto v22 = hes::simulate(v, cycle, vecto({{"co2", "vecto_2.2"}}));
     EXPECT_NEAR(v22.total.co2_g, 3.16 * v22.total.fuel_g, 1e-9 * v22.total.co2_g);
 }
+
+TEST(ModelOptions, VectoIdleControllerHoldsThenRunsDownInANeutral) {
+    // Accelerate in 3rd, then 6 s in neutral while rolling: the engine holds its speed while the
+    // falling power target exceeds the aux power, then runs down towards idle, never below it.
+    hes::CycleColumns c;
+    for (int t = 0; t <= 30; ++t) {
+        c.time_s.push_back(t);
+        c.speed_kmh.push_back(t < 2 ? 0.0 : t < 20 ? 2.0 * (t - 1) : 38.0 - 0.5 * (t - 20));
+        c.gear.push_back(t < 2 ? 0 : t < 20 ? 3 : t < 26 ? 0 : 3);
+    }
+    const auto res = hes::simulate(truck(), hes::build_cycle(c), vecto());
+    const double before = res.steps(19, hes::kEngineSpeed);
+    EXPECT_DOUBLE_EQ(res.steps(20, hes::kEngineSpeed), before);  // t = 1 s: target still above P_aux
+    EXPECT_LT(res.steps(23, hes::kEngineSpeed), before);          // t >= 4/3 s: running down
+    for (int k = 20; k < 26; ++k) {
+        EXPECT_GE(res.steps(k, hes::kEngineSpeed), 600.0 - 1e-9);
+        EXPECT_LE(res.steps(k, hes::kEngineSpeed), res.steps(k - 1, hes::kEngineSpeed) + 1e-9);
+    }
+    EXPECT_LT(std::abs(res.total.ledger_residual_kwh()), 1e-9 * res.total.engine_positive_kwh);
+}

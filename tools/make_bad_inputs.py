@@ -74,6 +74,7 @@ BAD_CYCLES = {
     "cycle.altitude_m__implied_grade_too_steep.csv": "time_s,speed_kmh,altitude_m\n0,36,0\n1,36,9\n",
     "cycle__unknown_column.csv": "time_s,speed,grade_percent\n0,0,0\n1,5,0\n",
     "cycle__short_row.csv": "time_s,speed_kmh\n0,0\n1\n",
+    "cycle.speed_kmh__wrong_unit.csv": "time [s],speed [m/s]\n0,0\n1,5\n",
 }
 
 

@@ -1,5 +1,6 @@
 #include "hes/cycle.hpp"
 
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -28,6 +29,37 @@ std::vector<std::string> split(const std::string& line) {
     while (std::getline(ss, cell, ',')) out.push_back(trim(cell));
     if (!line.empty() && line.back() == ',') out.push_back("");
     return out;
+}
+
+// A header cell as our column name. Besides the native names, the common "name [unit]" form of
+// measured logs and other tools is read when the unit is the one we expect ("v [km/h]",
+// "time [s]", "grad [%]", "altitude [m]"); any other unit is an error, not a silent rescale.
+std::string column_name(const std::string& cell, const std::string& source, const std::string& at) {
+    const auto open = cell.find('[');
+    if (open == std::string::npos) return cell;
+    const auto close = cell.find(']', open);
+    std::string name = trim(cell.substr(0, open));
+    const std::string unit = close == std::string::npos ? "" : trim(cell.substr(open + 1, close - open - 1));
+    for (auto& ch : name) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    struct Alias {
+        const char* names[5];
+        const char* unit;
+        const char* column;
+    };
+    static const Alias aliases[] = {{{"time", "t", nullptr}, "s", "time_s"},
+                                    {{"speed", "v", "velocity", "vehicle speed", nullptr}, "km/h", "speed_kmh"},
+                                    {{"grade", "grad", "slope", "gradient", nullptr}, "%", "grade_percent"},
+                                    {{"altitude", "alt", "elevation", "height", nullptr}, "m", "altitude_m"},
+                                    {{"gear", nullptr}, "-", "gear"}};
+    for (const Alias& a : aliases)
+        for (const char* const* n = a.names; *n; ++n)
+            if (name == *n) {
+                if (unit != a.unit)
+                    throw InputError(source + "." + a.column, "column \"" + cell + "\" has unit \"" + unit + "\", expected \"" +
+                                                                  a.unit + "\"" + at);
+                return a.column;
+            }
+    return cell;
 }
 
 }  // namespace
@@ -117,7 +149,7 @@ Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
         if (header.empty()) {
             header = cells;
             for (std::size_t k = 0; k < header.size(); ++k) {
-                const std::string& h = header[k];
+                const std::string h = column_name(header[k], source, at);
                 int* slot = h == "time_s" ? &col_t : h == "speed_kmh" ? &col_v : h == "grade_percent" ? &col_g
                           : h == "altitude_m" ? &col_h : h == "phase" ? &col_p : h == "gear" ? &col_gear : nullptr;
                 if (!slot)

@@ -47,6 +47,20 @@ TEST(Cycle, TheEmbeddedDemonstrationCycleHasThreePhases) {
     EXPECT_EQ(c.phase_names, (std::vector<std::string>{"urban", "rural", "motorway"}));
 }
 
+TEST(Cycle, ReadsUnitBracketHeadersOnlyWithTheExpectedUnits) {
+    const auto c = hes::parse_cycle_csv("time [s],v [km/h],grad [%],gear [-]\n0,0,1,0\n1,3.6,1,1\n");
+    EXPECT_DOUBLE_EQ(c.speed_mps[1], 1.0);
+    EXPECT_DOUBLE_EQ(c.grade[0], 0.01);
+    EXPECT_EQ(c.gear, (std::vector<int>{0, 1}));
+    EXPECT_EQ(hes::parse_cycle_csv("Time [s],Speed [km/h],Altitude [m]\n0,36,0\n10,36,1\n").grade_from_altitude, true);
+    try {
+        hes::parse_cycle_csv("time [s],speed [m/s]\n0,0\n1,1\n");
+        FAIL() << "accepted m/s as km/h";
+    } catch (const hes::InputError& e) {
+        EXPECT_EQ(e.field(), "cycle.speed_kmh");
+    }
+}
+
 TEST(Cycle, RejectsMalformedFilesNamingTheColumn) {
     EXPECT_EQ(rejected_field(""), "cycle");
     EXPECT_EQ(rejected_field("time_s,speed_kmh\n0,0\n"), "cycle.time_s");  // one sample

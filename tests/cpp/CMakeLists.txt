@@ -22,8 +22,11 @@ if(HES_BUILD_CLI)
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_cli_test.cmake)
 endif()
 
-# A separate CMake project finds the installed package and links hes::core.
+# A separate CMake project finds the installed package and links hes::core (not in a sanitizer
+# build: the consumer would need the sanitizer runtime too).
+if(NOT HES_SANITIZE)
 add_test(NAME find_package_consumer COMMAND ${CMAKE_COMMAND}
   -DBUILD_DIR=${PROJECT_BINARY_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer
   -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer -DGENERATOR=${CMAKE_GENERATOR}
   -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
+endif()

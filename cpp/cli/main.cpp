@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
     if (!args.empty() && args[0] == "run") args.erase(args.begin());  // `hes_cli run ...` == `hes run ...`
     std::reverse(args.begin(), args.end());                          // CLI11 takes them reversed
 
-    CLI::App app{"HES heavy-duty vehicle CO2 simulator: one run of a vehicle over a driving cycle"};
+    CLI::App app{"HES heavy-duty vehicle CO2 simulator: one run of a vehicle over a driving cycle", "hes_cli run"};
     hes::RunRequest rq;
     std::string out_dir;
     bool no_steps = false, quiet = false;

@@ -492,6 +492,24 @@ void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance
     if (shifted) s.gear_shifts += 1;
 }
 
+void merge(Summary& into, const Summary& s) {
+    into.steps += s.steps;
+    into.duration_s += s.duration_s;
+    into.distance_km += s.distance_km;
+    into.fuel_map_g += s.fuel_map_g;
+    into.fuel_g += s.fuel_g;
+    into.co2_g += s.co2_g;
+    for (int t = 0; t < kEnergyTermCount; ++t) into.energy_kwh[t] += s.energy_kwh[t];
+    into.engine_kwh += s.engine_kwh;
+    into.engine_positive_kwh += s.engine_positive_kwh;
+    into.engine_negative_kwh += s.engine_negative_kwh;
+    into.reduced_speed_steps += s.reduced_speed_steps;
+    into.reduced_speed_time_s += s.reduced_speed_time_s;
+    into.reduced_speed_distance_km += s.reduced_speed_distance_km;
+    into.max_speed_deficit_kmh = std::max(into.max_speed_deficit_kmh, s.max_speed_deficit_kmh);
+    into.gear_shifts += s.gear_shifts;
+}
+
 void check_cycle(const Cycle& c) {
     if (c.samples() < 2) throw InputError("cycle", "needs at least 2 samples");
     if (c.speed_mps.size() != c.samples() || c.grade.size() != c.samples() || c.phase.size() != c.samples())
@@ -615,9 +633,9 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
         history.speed = op.engine_speed;
         history.power = op.p_engine;
         const double deficit = target - v1;
-        accumulate(res.total, op, dt, step_distance, deficit, fuel_map_rate * dt, fuel_rate * dt, co2_rate * dt, shifted);
-        if (phase >= 0)
-            accumulate(res.phases[phase], op, dt, step_distance, deficit, fuel_map_rate * dt, fuel_rate * dt, co2_rate * dt, shifted);
+        // Into the step's phase only; the whole-cycle summary is the sum of the phases (below).
+        accumulate(phase >= 0 ? res.phases[phase] : res.total, op, dt, step_distance, deficit, fuel_map_rate * dt,
+                   fuel_rate * dt, co2_rate * dt, shifted);
         if (options.record_steps) {
             auto row = res.steps.row(static_cast<Eigen::Index>(k));
             row(kTime) = cycle.time_s[k + 1];
@@ -646,6 +664,7 @@ Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& optio
     auto finish = [](Summary& s) {
         s.mean_speed_kmh = s.duration_s > 0 ? s.distance_km / (s.duration_s / 3600.0) : 0.0;
     };
+    for (const auto& p : res.phases) merge(res.total, p);
     finish(res.total);
     res.total.fuel_map_outside_steps = solver.fuel_map_outside_steps();
     for (auto& p : res.phases) finish(p);

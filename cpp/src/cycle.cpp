@@ -4,7 +4,6 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <sstream>
 
 #include "hes/error.hpp"
@@ -187,11 +186,7 @@ Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
 }
 
 Cycle load_cycle_file(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError("cycle file", "cannot open \"" + path + "\"");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return parse_cycle_csv(ss.str(), "cycle");
+    return parse_cycle_csv(read_input_file(path, "cycle"), "cycle");
 }
 
 }  // namespace hes

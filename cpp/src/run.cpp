@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -16,14 +15,6 @@ namespace hes {
 using json = nlohmann::ordered_json;
 
 namespace {
-
-std::string read_file(const std::string& path, const char* role) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(std::string(role) + " file", "cannot open \"" + path + "\"");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 
 double nan_if(bool missing, double v) { return missing ? std::numeric_limits<double>::quiet_NaN() : v; }
 
@@ -97,10 +88,10 @@ RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecor
 
 RunOutput run(const RunRequest& rq) {
     std::vector<InputRecord> inputs;
-    const std::string vehicle_text = rq.vehicle_path.empty() ? default_vehicle_json() : read_file(rq.vehicle_path, "vehicle");
+    const std::string vehicle_text = rq.vehicle_path.empty() ? default_vehicle_json() : read_input_file(rq.vehicle_path, "vehicle");
     inputs.push_back({"vehicle", rq.vehicle_path.empty() ? std::string("embedded:") + default_vehicle_name() : rq.vehicle_path,
                       sha256_hex(vehicle_text)});
-    const std::string cycle_text = rq.cycle_path.empty() ? default_cycle_csv() : read_file(rq.cycle_path, "cycle");
+    const std::string cycle_text = rq.cycle_path.empty() ? default_cycle_csv() : read_input_file(rq.cycle_path, "cycle");
     inputs.push_back({"cycle", rq.cycle_path.empty() ? std::string("embedded:") + default_cycle_name() : rq.cycle_path,
                       sha256_hex(cycle_text)});
     Vehicle vehicle = load_vehicle_json(vehicle_text);

@@ -483,12 +483,16 @@ void apply_loading(Vehicle& v, const LoadingOverride& o) {
     v.mass_kg = v.curb_mass_kg + v.payload_kg;
 }
 
-Vehicle load_vehicle_file(const std::string& path) {
+std::string read_input_file(const std::string& path, const std::string& role) {
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError("vehicle file", "cannot open \"" + path + "\"");
+    if (!in) throw InputError(role + " file", "cannot open \"" + path + "\"");
     std::ostringstream ss;
     ss << in.rdbuf();
-    return load_vehicle_json(ss.str());
+    return ss.str();
+}
+
+Vehicle load_vehicle_file(const std::string& path) {
+    return load_vehicle_json(read_input_file(path, "vehicle"));
 }
 
 const char* to_string(VehicleCategory c) {

@@ -19,4 +19,7 @@ private:
     std::string reason_;
 };
 
+// The whole file as bytes; a file that cannot be opened is an InputError of "<role> file".
+std::string read_input_file(const std::string& path, const std::string& role);
+
 }  // namespace hes

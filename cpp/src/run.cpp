@@ -130,6 +130,8 @@ std::string summary_json(const RunOutput& out) {
                     {"max_power_kw", v.engine.max_power_w * 1e-3},
                     {"gears", v.gearbox.gears.size()},
                     {"retarder", to_string(v.retarder.position)}};
+    if (v.bus_service != BusService::None) j["vehicle"]["bus_service"] = to_string(v.bus_service);
+    if (v.frontal_area_m2 > 0) j["vehicle"]["frontal_area_m2"] = v.frontal_area_m2;
     j["summary"] = summary_object(r.total, out);
     json phases = json::object();
     for (const auto& p : r.phases) phases[p.phase] = summary_object(p, out);

@@ -375,7 +375,8 @@ Vehicle load_vehicle_json(const std::string& json_text) {
     const json& vj = object(root, "", "vehicle");
     check_keys(vj, "vehicle", {"category", "curb_mass_kg", "max_payload_kg", "payload_fraction", "passengers", "cda_m2",
                                "rolling_resistance_coefficient", "tyre_free_radius_m", "tyre_dynamic_radius_m",
-                               "wheels_inertia_kgm2", "crosswind_correction", "axles"});
+                               "wheels_inertia_kgm2", "crosswind_correction", "axles", "frontal_area_m2",
+                               "bus_service"});
     const std::string cat = text(vj, "vehicle", "category");
     if (cat == "rigid_truck") v.category = VehicleCategory::RigidTruck;
     else if (cat == "tractor") v.category = VehicleCategory::Tractor;
@@ -391,6 +392,19 @@ Vehicle load_vehicle_json(const std::string& json_text) {
         if (!pj.is_number_integer() || pj.get<long>() < 0 || pj.get<long>() > 1000)
             throw InputError("vehicle.passengers", "must be a whole number in [0, 1000]");
         v.passengers = pj.get<int>();
+    }
+    if (vj.contains("bus_service")) {
+        const std::string service = text(vj, "vehicle", "bus_service");
+        if (v.category != VehicleCategory::Bus) throw InputError("vehicle.bus_service", "only for category bus");
+        if (service == "city") v.bus_service = BusService::City;
+        else if (service == "inter_city") v.bus_service = BusService::InterCity;
+        else if (service == "express") v.bus_service = BusService::Express;
+        else if (service == "ordinary") v.bus_service = BusService::Ordinary;
+        else throw InputError("vehicle.bus_service", "must be city, inter_city, express or ordinary, got \"" + service + "\"");
+    }
+    if (vj.contains("frontal_area_m2")) {
+        v.frontal_area_m2 = positive(vj, "vehicle", "frontal_area_m2");
+        check_range(v.frontal_area_m2, "vehicle.frontal_area_m2", 1.0, 20.0);
     }
     v.cda_m2 = positive(vj, "vehicle", "cda_m2");
     check_range(v.cda_m2, "vehicle.cda_m2", 0.1, 30.0);
@@ -500,6 +514,16 @@ const char* to_string(VehicleCategory c) {
         case VehicleCategory::RigidTruck: return "rigid_truck";
         case VehicleCategory::Tractor: return "tractor";
         case VehicleCategory::Bus: return "bus";
+    }
+    return "?";
+}
+const char* to_string(BusService s) {
+    switch (s) {
+        case BusService::None: return "";
+        case BusService::City: return "city";
+        case BusService::InterCity: return "inter_city";
+        case BusService::Express: return "express";
+        case BusService::Ordinary: return "ordinary";
     }
     return "?";
 }

@@ -125,3 +125,17 @@ TEST(VehicleInput, RejectsMalformedFiles) {
     expect_rejected([](json& j) { j["retarder"] = {{"type", "hydraulic"}}; }, "retarder.type");
     expect_rejected([](json& j) { j["auxiliaries"]["power_w"] = -10; }, "auxiliaries.power_w");
 }
+
+TEST(VehicleInput, BusServiceAndFrontalArea) {
+    json j = hes_test::simple_vehicle();
+    j["vehicle"]["category"] = "bus";
+    j["vehicle"]["bus_service"] = "express";
+    j["vehicle"]["frontal_area_m2"] = 7.5;
+    const hes::Vehicle v = hes::load_vehicle_json(j.dump());
+    EXPECT_EQ(v.bus_service, hes::BusService::Express);
+    EXPECT_DOUBLE_EQ(v.frontal_area_m2, 7.5);
+    EXPECT_EQ(hes::load_vehicle_json(hes_test::simple_vehicle().dump()).bus_service, hes::BusService::None);
+    expect_rejected([](json& x) { x["vehicle"]["bus_service"] = "city"; }, "vehicle.bus_service");  // a truck
+    expect_rejected([](json& x) { x["vehicle"]["category"] = "bus", x["vehicle"]["bus_service"] = "tour"; }, "vehicle.bus_service");
+    expect_rejected([](json& x) { x["vehicle"]["frontal_area_m2"] = 0.2; }, "vehicle.frontal_area_m2");
+}

@@ -12,10 +12,13 @@ namespace hes {
 
 enum class VehicleCategory { RigidTruck, Tractor, Bus };
 enum class FuelType { Diesel, Cng };
+// A bus's service (Table 2 weights city buses apart from the rest); None for trucks and tractors.
+enum class BusService { None, City, InterCity, Express, Ordinary };
 enum class RetarderPosition { None, GearboxOutput, GearboxInput };
 
 const char* to_string(VehicleCategory c);
 const char* to_string(FuelType f);
+const char* to_string(BusService s);  // "" for None
 const char* to_string(RetarderPosition p);
 
 // A gear stage (gear or final drive): ratio = input speed / output speed, and its losses either
@@ -108,6 +111,8 @@ struct Vehicle {
     int passengers = 0;
     double payload_kg = 0;      // max_payload * fraction + 65 kg * passengers
     double mass_kg = 0;         // curb + payload
+    BusService bus_service = BusService::None;
+    double frontal_area_m2 = 0;  // 0: not given (needed only by the eq. 23 air-drag approximation)
     double cda_m2 = 0;
     Curve1D crosswind_factor;   // k(v) of eq. 3 over vehicle speed (m/s)
     std::string crosswind_model;

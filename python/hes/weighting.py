@@ -147,3 +147,10 @@ def weighted(phases: Mapping[str, Mapping], factors: FactorSet, fuel: str = "die
         out["fuel_economy_km_per_nm3"] = None
     out["weights"] = {p: w[p] / total for p in PHASES}  # normalised, as applied
     return out
+
+
+# Section 2.4.1: the standard loading for certification is half the maximum payload, passengers
+# at 65 kg each. A bus's payload capacity is its passenger capacity x 65 kg (max_payload_kg in
+# the vehicle file), so half of it is the same rule; extra passengers are the user's override.
+STANDARD_PAYLOAD_FRACTION = 0.5
+PASSENGER_MASS_KG = 65.0

@@ -11,3 +11,7 @@ from .api import Result, default_cycle_text, default_vehicle_text, load_cycle, l
 __version__ = version()
 __all__ = ["InputError", "Result", "simulate", "load_vehicle", "load_cycle", "default_vehicle_text",
            "default_cycle_text", "__version__"]
+from .batch_runs import batch, sweep  # noqa: E402
+from .validation import validate  # noqa: E402
+
+__all__ += ["batch", "sweep", "validate"]

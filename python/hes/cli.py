@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from . import _core
+from . import batch_cli, validation_cli
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -44,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
+    batch_cli.add_parser(sub)
+    validation_cli.add_parser(sub)
     return p
 
 
@@ -89,6 +92,10 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "vecto":
             return _vecto(args)
+        if args.command == "batch":
+            return batch_cli.main(args)
+        if args.command == "validate":
+            return validation_cli.main(args)
         _parser().print_help()
         return 2
     except _core.InputError as e:

@@ -1,0 +1,747 @@
+"""Many runs: `hes.batch` (a list or table of vehicle x cycle runs) and `hes.sweep` (one vehicle and
+cycle, a table of parameter values), on local threads, local processes or Dask distributed.
+
+Each distinct vehicle file is read once per batch, and each distinct variant (the vehicle with its
+`cda_m2`, `rolling_resistance_coefficient` and `final_drive_ratio` overrides) is parsed and
+validated in C++ once per batch (per worker process on the process and Dask backends); each
+distinct cycle is parsed once. The runs themselves call the C++ core with the loaded inputs, and
+the core releases the GIL while it simulates, so threads run in parallel.
+
+A run that fails (a missing file, a vehicle the core rejects, a payload fraction outside [0, 1])
+gives a row with status "error" and the one-line message; the batch goes on. Runs given in a form
+that cannot describe a run at all (an unknown key, text where a number belongs) raise
+`hes.InputError` before anything runs.
+
+With `out`, results are written to Parquet as they come, one complete part file per chunk in
+`<out>.parts/`, then gathered into `out`; a later batch with the same `out` reads both and only
+runs what is missing. A run is identified by `run_key`, a SHA-256 over the run's spec: the
+content digests of its vehicle and cycle, its loading, model and overrides and the hes version
+(not `run_id`, which is a label). Only runs with status "ok" count as done; failed runs are retried.
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+import time
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import _core
+
+try:  # parses the summary documents about 3.5x faster than json; the numbers are the same
+    from orjson import loads as _loads
+except ImportError:  # pragma: no cover - orjson is optional
+    _loads = json.loads
+from .api import load_cycle
+
+OVERRIDE_KEYS = ("cda_m2", "rolling_resistance_coefficient", "final_drive_ratio")
+RUN_KEYS = ("run_id", "vehicle", "cycle", "payload_fraction", "passengers", "model") + OVERRIDE_KEYS
+BACKENDS = ("threads", "processes", "dask")
+# Columns every result row has before the flattened summary.
+STATUS_COLUMNS = ("status", "error", "run_key", "vehicle_sha256", "cycle_sha256")
+# From the run's document "vehicle" section: the loading actually simulated.
+VEHICLE_COLUMNS = ("vehicle_name", "fuel", "mass_kg", "payload_kg")
+PROGRESS_MIN_RUNS = 200  # progress=None shows a bar only for batches at least this long, on a terminal
+
+# Where each override goes in the vehicle file.
+_OVERRIDE_PATHS = {"cda_m2": ("vehicle", "cda_m2"),
+                   "rolling_resistance_coefficient": ("vehicle", "rolling_resistance_coefficient"),
+                   "final_drive_ratio": ("final_drive", "ratio")}
+
+
+def _error(field: str, reason: str):
+    _core.raise_input_error(field, reason)
+
+
+def _missing(value: Any) -> bool:
+    if value is None:
+        return True
+    if isinstance(value, float) and math.isnan(value):
+        return True
+    return isinstance(value, str) and value.strip() == ""
+
+
+# ----------------------------------------------------------------------------------------------
+# Run specs: what the user gave, checked for shape; the values themselves are checked per run.
+
+class _Spec:
+    __slots__ = ("index", "run_id", "vehicle", "cycle", "payload_fraction", "passengers", "model", "overrides",
+                 "given")
+
+    def __init__(self, index, run_id, vehicle, cycle, payload_fraction, passengers, model, overrides, given):
+        self.index = index
+        self.run_id = run_id
+        self.vehicle = vehicle
+        self.cycle = cycle
+        self.payload_fraction = payload_fraction
+        self.passengers = passengers
+        self.model = model
+        self.overrides = overrides  # tuple of (key, value) in OVERRIDE_KEYS order
+        self.given = given  # the key columns of the result row
+
+
+def _number(value, field: str) -> float:
+    if isinstance(value, bool):
+        _error(field, f"must be a number, got {value!r}")
+    if isinstance(value, str):
+        try:
+            return float(value.strip())
+        except ValueError:
+            _error(field, f'must be a number, got "{value}"')
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        _error(field, f"must be a number, got {type(value).__name__}")
+
+
+def _whole(value, field: str) -> int:
+    number = _number(value, field)
+    if not math.isfinite(number) or number != int(number):
+        _error(field, f"must be a whole number, got {value!r}")
+    return int(number)
+
+
+def _resolve(path, base_dir):
+    path = os.fspath(path)
+    if base_dir is not None and not os.path.isabs(path):
+        return os.path.join(base_dir, path)
+    return path
+
+
+def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> list[_Spec]:
+    """The runs as specs. `field_of(i, key)` names a field in errors (default `runs[i].key`);
+    relative paths resolve against `base_dir` when given."""
+    field_of = field_of or (lambda i, key: f"runs[{i}].{key}" if key else f"runs[{i}]")
+    if isinstance(runs, pd.DataFrame):
+        rows = runs.to_dict("records")
+    elif isinstance(runs, Mapping):
+        _error("runs", "must be a list of runs or a DataFrame, got a single mapping (use [run] or hes.sweep)")
+    elif isinstance(runs, (str, bytes)) or not isinstance(runs, Iterable):
+        _error("runs", f"must be a list of runs or a DataFrame, got {type(runs).__name__}")
+    else:
+        rows = list(runs)
+    specs = []
+    for i, row in enumerate(rows):
+        if not isinstance(row, Mapping):
+            _error(field_of(i, ""), f"must be a mapping of run keys, got {type(row).__name__}")
+        unknown = [k for k in row if k not in RUN_KEYS]
+        if unknown:
+            _error(field_of(i, str(unknown[0])), "unknown run key; known: " + ", ".join(RUN_KEYS))
+        get = {k: (None if _missing(row.get(k)) else row.get(k)) for k in RUN_KEYS}
+        vehicle = get["vehicle"]
+        if vehicle is not None and not isinstance(vehicle, (str, os.PathLike, Mapping)):
+            _error(field_of(i, "vehicle"), f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
+        if isinstance(vehicle, (str, os.PathLike)) and not str(vehicle).lstrip().startswith("{"):
+            vehicle = _resolve(vehicle, base_dir)
+        cycle = get["cycle"]
+        if cycle is not None and not isinstance(cycle, (str, os.PathLike, Mapping, pd.DataFrame)):
+            _error(field_of(i, "cycle"), f"must be a path, a DataFrame or a dict, got {type(cycle).__name__}")
+        if isinstance(cycle, (str, os.PathLike)):
+            cycle = _resolve(cycle, base_dir)
+        pf = None if get["payload_fraction"] is None else _number(get["payload_fraction"], field_of(i, "payload_fraction"))
+        pax = None if get["passengers"] is None else _whole(get["passengers"], field_of(i, "passengers"))
+        model = "paper" if get["model"] is None else get["model"]
+        if not isinstance(model, str):
+            _error(field_of(i, "model"), f"must be a preset name, got {type(model).__name__}")
+        model = model.strip()
+        overrides = tuple((k, _number(get[k], field_of(i, k))) for k in OVERRIDE_KEYS if get[k] is not None)
+        run_id = str(i) if get["run_id"] is None else str(get["run_id"])
+
+        def label(value, fallback):
+            if value is None:
+                return fallback
+            if isinstance(value, (str, os.PathLike)):
+                text = os.fspath(value)
+                return "python:json" if text.lstrip().startswith("{") else text
+            return "python:" + ("dataframe" if isinstance(value, pd.DataFrame) else "dict")
+
+        given = {"run_id": run_id,
+                 "vehicle": label(get["vehicle"], "embedded:" + _core.default_vehicle_name()),
+                 "cycle": label(get["cycle"], "embedded:" + _core.default_cycle_name()),
+                 "payload_fraction": pf, "passengers": pax, "model": model}
+        for k in OVERRIDE_KEYS:
+            given[k] = dict(overrides).get(k)
+        specs.append(_Spec(i, run_id, vehicle, cycle, pf, pax, model, overrides, given))
+    return specs
+
+
+# ----------------------------------------------------------------------------------------------
+# Inputs, read once per batch. A "variant" is a vehicle's text with its overrides applied; a
+# "cycle input" is what a worker needs to build the cycle.
+
+class _Inputs:
+    """Reads each distinct vehicle and cycle once; hands out content keys and failures."""
+
+    def __init__(self):
+        self._vehicle_text: dict = {}   # source key -> (text, source, sha) or InputError
+        self._variants: dict = {}       # (vehicle sha, overrides) -> (text, source, sha) or error message
+        self._cycles: dict = {}         # source key -> (payload, record) or error message
+
+    def vehicle(self, vehicle):
+        key = ("default",) if vehicle is None else (
+            ("dict", id(vehicle)) if isinstance(vehicle, Mapping) else ("text", os.fspath(vehicle)))
+        if key not in self._vehicle_text:
+            try:
+                if vehicle is None:
+                    text = _core.default_vehicle_json()
+                    source = "embedded:" + _core.default_vehicle_name()
+                elif isinstance(vehicle, Mapping):
+                    text = json.dumps(vehicle).encode()
+                    source = "python:dict"
+                elif os.fspath(vehicle).lstrip().startswith("{"):
+                    text = os.fspath(vehicle).encode()
+                    source = "python:json"
+                else:
+                    source = os.fspath(vehicle)
+                    try:
+                        with open(source, "rb") as f:
+                            text = f.read()
+                    except OSError as e:
+                        raise _input_error("vehicle file", f'cannot open "{source}" ({e.strerror})')
+                self._vehicle_text[key] = (text, source, _core.sha256_hex(text))
+            except _core.InputError as e:
+                self._vehicle_text[key] = e
+        return self._vehicle_text[key]
+
+    def variant(self, vehicle, overrides, model):
+        """(text, source, sha) of the vehicle with `overrides` applied, or raises InputError."""
+        base = self.vehicle(vehicle)
+        if isinstance(base, Exception):
+            raise base
+        text, source, sha = base
+        if not overrides:
+            return base
+        key = (sha, overrides, model)
+        if key not in self._variants:
+            try:
+                self._variants[key] = _apply_overrides(text, source, overrides, model)
+            except _core.InputError as e:
+                self._variants[key] = e
+        found = self._variants[key]
+        if isinstance(found, Exception):
+            raise found
+        return found
+
+    def cycle(self, cycle):
+        """(payload, record): payload is ("csv", text) or ("columns", dict of arrays) or ("default",)."""
+        key = ("default",) if cycle is None else (
+            ("text", os.fspath(cycle)) if isinstance(cycle, (str, os.PathLike)) else ("object", id(cycle)))
+        if key not in self._cycles:
+            try:
+                if cycle is None:
+                    text = _core.default_cycle_csv()
+                    found = (("csv", text.decode(), "cycle"),
+                             ("cycle", "embedded:" + _core.default_cycle_name(), _core.sha256_hex(text)))
+                elif isinstance(cycle, (str, os.PathLike)):
+                    source = os.fspath(cycle)
+                    try:
+                        with open(source, "rb") as f:
+                            text = f.read()
+                    except OSError as e:
+                        raise _input_error("cycle file", f'cannot open "{source}" ({e.strerror})')
+                    found = (("csv", text.decode("utf-8", errors="replace"), "cycle"), ("cycle", source, _core.sha256_hex(text)))
+                else:
+                    _, record = load_cycle(cycle)  # checks the columns and gives the digest of what runs
+                    columns = {k: cycle[k] for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "phase", "gear")
+                               if k in cycle}
+                    columns = {k: (list(map(str, v)) if k == "phase" else [float(x) for x in v]) for k, v in columns.items()}
+                    found = (("columns", columns), tuple(record))
+                self._cycles[key] = found
+            except _core.InputError as e:
+                self._cycles[key] = e
+        found = self._cycles[key]
+        if isinstance(found, Exception):
+            raise found
+        return found
+
+
+def _input_error(field, reason):
+    try:
+        _core.raise_input_error(field, reason)
+    except _core.InputError as e:
+        return e
+
+
+def _apply_overrides(text: bytes, source: str, overrides, model: str):
+    try:
+        document = json.loads(text)
+    except ValueError:
+        return (text, source, _core.sha256_hex(text))  # not JSON: the core's loader names the problem
+    for key, value in overrides:
+        section, field = _OVERRIDE_PATHS[key]
+        if not isinstance(document, dict) or not isinstance(document.get(section), dict):
+            raise _input_error(key, f'the vehicle file has no "{section}" section to override')
+        if key == "rolling_resistance_coefficient" and model == "vecto" and "axles" in document[section]:
+            raise _input_error(key, "model vecto uses the vehicle's per-axle rolling resistance (vehicle.axles); "
+                                    "this override would have no effect")
+        document[section][field] = value
+    new_text = json.dumps(document).encode()
+    label = source + " with " + ", ".join(f"{k}={v!r}" for k, v in overrides)
+    return (new_text, label, _core.sha256_hex(new_text))
+
+
+def run_key(vehicle_sha: str, cycle_sha: str, spec: _Spec) -> str:
+    """Stable identity of a run: the same inputs and settings give the same key in any session."""
+    canonical = json.dumps({"hes": _core.version(), "vehicle": vehicle_sha, "cycle": cycle_sha,
+                            "payload_fraction": spec.payload_fraction, "passengers": spec.passengers,
+                            "model": spec.model, "overrides": [[k, v] for k, v in spec.overrides]},
+                           sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:32]
+
+
+# ----------------------------------------------------------------------------------------------
+# Execution. A task is (index, variant key, cycle key, payload_fraction, passengers, model); a
+# chunk is a list of tasks with the variant texts and cycle payloads it needs. Workers cache the
+# loaded C++ objects by content key, so a process loads each variant once.
+
+_LOADED_VEHICLES: dict = {}
+_LOADED_CYCLES: dict = {}
+
+
+_CACHE_LIMIT = 512  # loaded variants (and cycles) a worker process keeps
+
+
+def _loaded_vehicle(key, texts, cache=None):
+    cache = _LOADED_VEHICLES if cache is None else cache
+    found = cache.get(key)
+    if found is None:
+        if cache is _LOADED_VEHICLES and len(cache) >= _CACHE_LIMIT:
+            cache.clear()
+        text, source, sha = texts[key]
+        try:
+            found = (_core.load_vehicle_json(text.decode("utf-8", errors="replace")), ("vehicle", source, sha))
+        except _core.InputError as e:
+            found = e
+        cache[key] = found
+    return found
+
+
+def _loaded_cycle(key, payloads, cache=None):
+    cache = _LOADED_CYCLES if cache is None else cache
+    found = cache.get(key)
+    if found is None:
+        if cache is _LOADED_CYCLES and len(cache) >= _CACHE_LIMIT:
+            cache.clear()
+        payload, record = payloads[key]
+        try:
+            if payload[0] == "csv":
+                found = (_core.parse_cycle_csv(payload[1], payload[2]), tuple(record))
+            else:
+                found = (load_cycle(payload[1])[0], tuple(record))
+        except _core.InputError as e:
+            found = e
+        cache[key] = found
+    return found
+
+
+_SHAPES: dict = {}  # document layout -> column names of its values in walk order (None: not a column)
+
+
+def _walk(mapping, values):
+    for v in mapping.values():
+        if v.__class__ is dict:
+            _walk(v, values)
+        else:
+            values.append(v)
+
+
+def _names(document) -> tuple:
+    names = []
+
+    def put(prefix, mapping, skip_phase):
+        for k, v in mapping.items():
+            if isinstance(v, dict):
+                put(prefix + k + ".", v, False)
+            else:
+                names.append(None if (skip_phase and k == "phase") else prefix + k)
+
+    put("", document["summary"], False)
+    for phase, values in document["phases"].items():
+        put(phase + ".", values, True)
+    return tuple(names) + VEHICLE_COLUMNS
+
+
+def flatten_document(document: dict) -> tuple:
+    """The summary columns of one run as (names, values): the whole cycle's fields by name (nested
+    ones joined by dots, e.g. `energy_kwh.air_drag`), each phase's as `urban.co2_g_per_km`, and
+    the vehicle's name, fuel and simulated mass and payload. A name None marks a value that is no
+    column (the phase's own name). `names` is one shared tuple per document layout."""
+    summary, phases = document["summary"], document["phases"]
+    values: list = []
+    _walk(summary, values)
+    for phase in phases.values():
+        _walk(phase, values)
+    vehicle = document["vehicle"]
+    values += (vehicle.get("name"), vehicle.get("fuel"), vehicle.get("mass_kg"), vehicle.get("payload_kg"))
+    # The names depend only on the layout, so they are worked out once per layout.
+    shape = (len(values), tuple(summary), tuple(phases))
+    names = _SHAPES.get(shape)
+    if names is None:
+        names = _names(document)
+        if len(names) != len(values):
+            raise RuntimeError("summary document: names and values disagree")
+        _SHAPES[shape] = names
+    return names, values
+
+
+def _one_line(e: BaseException) -> str:
+    text = str(e).strip().splitlines()
+    message = text[0] if text else ""
+    return message if isinstance(e, _core.InputError) else f"{type(e).__name__}: {message}"
+
+
+def run_chunk(tasks, texts, payloads, vehicles=None, cycles=None):
+    """Runs a chunk of tasks; returns [(index, (names, values) of the summary or None, error or None)].
+    vehicles/cycles: loaded inputs by key (threads share the batch's); None: this process's cache."""
+    out = []
+    for index, vkey, ckey, pf, pax, model in tasks:
+        try:
+            vehicle = _loaded_vehicle(vkey, texts, vehicles)
+            if isinstance(vehicle, Exception):
+                raise vehicle
+            cycle = _loaded_cycle(ckey, payloads, cycles)
+            if isinstance(cycle, Exception):
+                raise cycle
+            output = _core.run_loaded(vehicle[0], cycle[0], [vehicle[1], cycle[1]],
+                                      -1.0 if pf is None else pf, -1 if pax is None else pax, False,
+                                      (1 / 3, 1 / 3, 1 / 3), model, [])
+            out.append((index, flatten_document(_loads(output.summary_json())), None))
+        except Exception as e:  # noqa: BLE001 - a failed run is a row, never the end of the batch
+            out.append((index, None, _one_line(e)))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+
+def _chunks(items: Sequence, size: int):
+    for start in range(0, len(items), size):
+        yield items[start:start + size]
+
+
+def _default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
+
+
+class _Progress:
+    def __init__(self, total: int, progress):
+        self.bar = None
+        show = progress if progress is not None else (total >= PROGRESS_MIN_RUNS and sys.stderr.isatty())
+        if show and total:
+            try:
+                from tqdm.auto import tqdm
+            except ImportError:
+                if progress:
+                    _error("progress", "needs tqdm (pip install tqdm)")
+                return
+            self.bar = tqdm(total=total, unit="run", desc="hes batch", file=sys.stderr)
+
+    def update(self, n):
+        if self.bar is not None:
+            self.bar.update(n)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _execute(jobs, backend: str, workers: int, scheduler, on_done):
+    """Runs the jobs [(tasks, texts, payloads)], calling on_done(results) per finished job."""
+    if backend == "threads":
+        vehicles, cycles = {}, {}  # this batch's loaded inputs, each loaded once before the threads start
+        for _, texts, payloads in jobs:
+            for key in texts:
+                _loaded_vehicle(key, texts, vehicles)
+            for key in payloads:
+                _loaded_cycle(key, payloads, cycles)
+        if workers == 1:
+            for job in jobs:
+                on_done(run_chunk(*job, vehicles, cycles))
+            return
+        from concurrent.futures import ThreadPoolExecutor, as_completed
+        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="hes-batch") as pool:
+            futures = {pool.submit(run_chunk, *job, vehicles, cycles): job for job in jobs}
+            for future in as_completed(futures):
+                on_done(future.result())
+        return
+    if backend == "processes":
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+        # forkserver: no fork of a process that may hold threads (the caller's, tqdm's).
+        context = multiprocessing.get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            futures = {pool.submit(run_chunk, *job): job for job in jobs}
+            for future in as_completed(futures):
+                on_done(_job_result(future, futures[future]))
+        return
+    if backend == "dask":
+        try:
+            from distributed import Client, LocalCluster, as_completed
+        except ImportError:
+            _error("backend", 'dask needs the distributed package (pip install "dask[distributed]")')
+        cluster = None
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=40)
+            client = Client(cluster)
+        elif isinstance(scheduler, Client):
+            client = scheduler
+        else:
+            try:
+                client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError) as e:
+                _error("scheduler", f'cannot reach the Dask scheduler "{scheduler}" ({_one_line(e)})')
+        try:
+            futures = [client.submit(run_chunk, *job, pure=False) for job in jobs]
+            owner = {f.key: job for f, job in zip(futures, jobs)}
+            for future in as_completed(futures):
+                on_done(_job_result(future, owner[future.key]))
+        finally:
+            if client is not scheduler:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+        return
+    _error("backend", f'must be one of {", ".join(BACKENDS)}, got "{backend}"')
+
+
+def _job_result(future, job):
+    try:
+        return future.result()
+    except Exception as e:  # noqa: BLE001 - a worker that died fails its runs, not the batch
+        return [(task[0], None, "worker failed: " + _one_line(e)) for task in job[0]]
+
+
+def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", scheduler: Any = None,
+          out: os.PathLike | str | None = None, progress: bool | None = None, base_dir: str | None = None,
+          chunk_size: int | None = None) -> pd.DataFrame:
+    """Simulates many runs; returns one row per run in input order.
+
+    runs: a list of dicts or a DataFrame with the keys `vehicle` (path, JSON text or dict;
+    default the embedded truck), `cycle` (path, DataFrame or dict of columns; default the embedded
+    demonstration cycle), and optionally `run_id`, `payload_fraction`, `passengers`, `model`
+    ("paper" or "vecto") and the overrides `cda_m2`, `rolling_resistance_coefficient`,
+    `final_drive_ratio`. Empty cells (None, NaN, "") mean "as in the vehicle file".
+    workers: parallel runs (default: the usable cores). backend: "threads" (default; the fastest
+    measured, docs/batch.md), "processes" or "dask" (a LocalCluster of `workers` processes, or
+    the scheduler at `scheduler`, an address or a distributed.Client). out: Parquet file to
+    stream results into and to resume from. progress: tqdm bar (None: on a terminal for batches
+    of PROGRESS_MIN_RUNS runs or more). base_dir: where relative paths in runs resolve.
+
+    Columns: the run keys, `status` ("ok"/"error"), `error`, `run_key`, the vehicle and cycle
+    SHA-256, then the flattened summary (`co2_g_per_km`, `energy_kwh.air_drag`, ...,
+    `urban.co2_g_per_km`, ...) and `vehicle_name`, `fuel`, `mass_kg`, `payload_kg`.
+    `df.attrs` holds `runs_simulated` and `runs_reused` (taken from `out`).
+    """
+    if backend not in BACKENDS:
+        _error("backend", f'must be one of {", ".join(BACKENDS)}, got "{backend}"')
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        _error("workers", f"must be a whole number >= 1, got {workers!r}")
+    workers = _default_workers() if workers is None else workers
+    specs = normalise_runs(runs, base_dir=base_dir)
+    store = None
+    if out is not None:
+        from .batch_store import Store
+        store = Store(out)
+
+    inputs = _Inputs()
+    rows: list = []       # per run: its key columns, status, error, run_key, digests
+    summaries: list = [None] * len(specs)  # per run: (names, values) of its summary, once it ran
+    texts: dict = {}
+    payloads: dict = {}
+    tasks = []
+    for spec in specs:
+        row = dict(spec.given)
+        row.update(status=None, error=None, run_key=None, vehicle_sha256=None, cycle_sha256=None)
+        rows.append(row)
+        try:
+            base = inputs.vehicle(spec.vehicle)
+            if not isinstance(base, Exception):
+                row["vehicle_sha256"] = base[2]
+            text, source, variant_sha = inputs.variant(spec.vehicle, spec.overrides, spec.model)
+            payload, record = inputs.cycle(spec.cycle)
+            row["cycle_sha256"] = record[2]
+            if spec.payload_fraction is not None and not 0 <= spec.payload_fraction <= 1:
+                raise _input_error("payload_fraction", f"must lie in [0, 1], got {spec.payload_fraction:g}")
+            if spec.passengers is not None and spec.passengers < 0:
+                raise _input_error("passengers", f"must be a whole number >= 0, got {spec.passengers}")
+        except _core.InputError as e:
+            row.update(status="error", error=_one_line(e))
+            continue
+        texts[variant_sha] = (text, source, variant_sha)
+        payloads[record[2]] = (payload, record)
+        row["run_key"] = run_key(variant_sha, record[2], spec)
+        tasks.append((spec.index, variant_sha, record[2], spec.payload_fraction, spec.passengers, spec.model))
+
+    reused = 0
+    if store is not None:
+        done = store.done()
+        pending = []
+        for task in tasks:
+            found = done.get(rows[task[0]]["run_key"])
+            if found is None:
+                pending.append(task)
+            else:
+                summaries[task[0]] = found
+                rows[task[0]]["status"] = "ok"
+                reused += 1
+        tasks = pending
+
+    if chunk_size is None:
+        per_worker = 4 if backend == "threads" else 2
+        chunk_size = max(1, min(256 if backend == "threads" else 1000, math.ceil(len(tasks) / (workers * per_worker))))
+    # Grouped by vehicle variant and cycle so that a worker meets few distinct inputs per chunk;
+    # rows go back to input order by index.
+    tasks.sort(key=lambda t: (t[1], t[2], t[0]))
+    jobs = []
+    for part in _chunks(tasks, int(chunk_size)):
+        jobs.append((part, {t[1]: texts[t[1]] for t in part}, {t[2]: payloads[t[2]] for t in part}))
+
+    bar = _Progress(len(tasks), progress)
+    unsaved: list = []
+    last_save = time.monotonic()
+
+    def save():
+        nonlocal last_save
+        store.write_part(_frame([rows[i] for i in unsaved], [summaries[i] for i in unsaved]))
+        unsaved.clear()
+        last_save = time.monotonic()
+
+    def on_done(results):
+        for index, summary, error in results:
+            if error is None:
+                summaries[index] = summary
+                rows[index]["status"] = "ok"
+                if store is not None:  # only finished runs count as done
+                    unsaved.append(index)
+            else:
+                rows[index].update(status="error", error=error)
+        bar.update(len(results))
+        if store is not None and unsaved and (len(unsaved) >= 5000 or time.monotonic() - last_save > 10):
+            save()
+
+    try:
+        _execute(jobs, backend, workers, scheduler, on_done)
+    finally:
+        bar.close()
+        if store is not None and unsaved:
+            save()
+    frame = _frame(rows, summaries)
+    if store is not None:
+        store.finish(frame)
+    frame.attrs["runs_simulated"] = len(tasks)
+    frame.attrs["runs_reused"] = reused
+    return frame
+
+
+_TEXT_COLUMNS = frozenset(("run_id", "vehicle", "cycle", "model", "status", "error", "run_key", "vehicle_sha256",
+                           "cycle_sha256", "vehicle_name", "fuel"))
+
+
+def _is_count(column: str) -> bool:
+    name = column.rsplit(".", 1)[-1]
+    return name == "steps" or name.endswith("_steps") or name == "gear_shifts"
+
+
+def _frame(rows: list, summaries: list) -> pd.DataFrame:
+    """The result table. One dtype per column whatever mix of fresh, failed and stored rows made
+    it: counts are nullable integers, other numbers float64 (NaN where absent), text objects."""
+    n = len(rows)
+    groups: dict = {}  # id(names) -> (names, row indices, value lists)
+    for i, summary in enumerate(summaries):
+        if summary is not None:
+            group = groups.get(id(summary[0]))
+            if group is None:
+                group = groups[id(summary[0])] = (summary[0], [], [])
+            group[1].append(i)
+            group[2].append(summary[1])
+    columns = list(RUN_KEYS) + list(STATUS_COLUMNS)
+    seen = set(columns)
+    for names, _, _ in groups.values():
+        for name in names:
+            if name is not None and name not in seen and name not in VEHICLE_COLUMNS:
+                seen.add(name)
+                columns.append(name)
+    columns += [c for c in VEHICLE_COLUMNS if any(c in g[0] for g in groups.values())]
+    summary_columns = columns[len(RUN_KEYS) + len(STATUS_COLUMNS):]
+
+    data = {}
+    for column in columns[:len(RUN_KEYS) + len(STATUS_COLUMNS)]:
+        values = [row[column] for row in rows]
+        if column in _TEXT_COLUMNS:
+            data[column] = np.array(values, dtype=object)
+        elif column == "passengers":
+            mask = np.array([v is None for v in values], dtype=bool)
+            data[column] = pd.arrays.IntegerArray(np.array([0 if v is None else v for v in values], dtype=np.int64), mask)
+        else:
+            data[column] = np.array(values, dtype=np.float64)
+    arrays = {c: (np.full(n, None, dtype=object) if c in _TEXT_COLUMNS else np.full(n, np.nan)) for c in summary_columns}
+    for names, indices, value_lists in groups.values():
+        where = np.array(indices, dtype=np.intp)
+        for name, column in zip(names, zip(*value_lists)):
+            if name is None:
+                continue
+            target = arrays[name]
+            target[where] = np.array(column, dtype=target.dtype)
+    for column in summary_columns:
+        values = arrays[column]
+        if _is_count(column):
+            mask = np.isnan(values)
+            values = pd.arrays.IntegerArray(np.where(mask, 0, values).astype(np.int64), mask)
+        data[column] = values
+    return pd.DataFrame(data, columns=columns)
+
+
+def sweep(vehicle: Any = None, cycle: Any = None, table: Any = None, *, product: bool = False,
+          **batch_options) -> pd.DataFrame:
+    """A parameter sweep of one vehicle over one cycle: one run per row of `table`.
+
+    table: a DataFrame, a list of dicts, or a dict of equal-length lists, with any of the run
+    keys except vehicle and cycle (payload_fraction, passengers, model, cda_m2,
+    rolling_resistance_coefficient, final_drive_ratio, run_id). product=True takes a dict of
+    value lists and runs every combination (the first key varies slowest). Other keyword
+    arguments go to hes.batch.
+    """
+    if table is None:
+        _error("table", "a sweep needs a table of values")
+    if isinstance(table, pd.DataFrame):
+        rows = table.to_dict("records")
+    elif isinstance(table, Mapping):
+        names = list(table)
+        values = []
+        for name in names:
+            column = table[name]
+            if isinstance(column, (str, bytes)) or not isinstance(column, Iterable):
+                _error(f"table.{name}", "must be a list of values")
+            values.append(list(column))
+        if product:
+            rows = [dict(zip(names, combo)) for combo in itertools.product(*values)]
+        else:
+            lengths = {len(v) for v in values}
+            if len(lengths) > 1:
+                _error("table", "columns have different lengths " + ", ".join(f"{n}={len(v)}" for n, v in zip(names, values))
+                       + "; pass product=True for every combination")
+            rows = [dict(zip(names, combo)) for combo in zip(*values)]
+    elif isinstance(table, Iterable) and not isinstance(table, (str, bytes)):
+        if product:
+            _error("table", "product=True needs a dict of value lists")
+        rows = [dict(r) if isinstance(r, Mapping) else r for r in table]
+    else:
+        _error("table", f"must be a DataFrame, a list of dicts or a dict of lists, got {type(table).__name__}")
+    runs = []
+    for i, row in enumerate(rows):
+        if not isinstance(row, Mapping):
+            _error(f"table[{i}]", f"must be a mapping, got {type(row).__name__}")
+        for key in ("vehicle", "cycle"):
+            if key in row:
+                _error(f"table[{i}].{key}", "a sweep has one vehicle and one cycle; use hes.batch for several")
+        runs.append({"vehicle": vehicle, "cycle": cycle, **row})
+    return batch(runs, **batch_options)

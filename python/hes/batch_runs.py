@@ -489,14 +489,17 @@ def _execute(jobs, backend: str, workers: int, scheduler, on_done):
             _error("backend", 'dask needs the distributed package (pip install "dask[distributed]")')
         cluster = None
         if scheduler is None:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=40)
+            try:
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=40)
+            except Exception as e:  # noqa: BLE001 - one line, not the cluster's traceback
+                _error("backend", f"dask could not start a LocalCluster ({_one_line(e)})")
             client = Client(cluster)
         elif isinstance(scheduler, Client):
             client = scheduler
         else:
             try:
-                client = Client(scheduler, timeout="20s")
+                client = Client(scheduler)  # waits distributed.comm.timeouts.connect (dask config)
             except (OSError, TimeoutError) as e:
                 _error("scheduler", f'cannot reach the Dask scheduler "{scheduler}" ({_one_line(e)})')
         try:

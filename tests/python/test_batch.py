@@ -1,0 +1,254 @@
+"""hes.batch / hes.sweep / hes batch: the same numbers as single runs on every backend, overrides
+with their physical effect, failed runs as rows, Parquet streaming and resume."""
+import json
+import os
+import shutil
+import subprocess
+
+import pandas as pd
+import pytest
+
+import hes
+from hes import batch_runs
+
+TRUCK = "vehicles/generic_medium_truck_6p3l.json"
+CYCLE = "cycles/hes_demo_3phase.csv"
+
+
+@pytest.fixture(scope="module")
+def truck(repo):
+    return str(repo / TRUCK)
+
+
+@pytest.fixture(scope="module")
+def cycle(repo):
+    return str(repo / CYCLE)
+
+
+def _same_as_single_run(row, result):
+    assert row["status"] == "ok", row["error"]
+    for key, value in result.summary.items():
+        if isinstance(value, dict):
+            for k, v in value.items():
+                assert row[f"{key}.{k}"] == v, f"{key}.{k}"
+        elif value is None:
+            assert pd.isna(row[key])
+        else:
+            assert row[key] == value, key
+    for phase, values in result.phases.items():
+        assert row[f"{phase}.co2_g_per_km"] == values["co2_g_per_km"]
+        assert row[f"{phase}.distance_km"] == values["distance_km"]
+    assert row["mass_kg"] == result.document["vehicle"]["mass_kg"]
+
+
+def test_rows_equal_single_runs_in_input_order(truck, cycle, data_dir):
+    small = str(data_dir / "small_vehicle.json")
+    runs = [{"vehicle": truck, "cycle": cycle, "payload_fraction": 0.0, "run_id": "t0"},
+            {"vehicle": small, "cycle": cycle, "payload_fraction": 1.0},
+            {"vehicle": truck, "cycle": cycle, "payload_fraction": 1.0},
+            {"payload_fraction": 0.25, "passengers": 0}]  # embedded truck and cycle
+    df = hes.batch(runs, workers=2)
+    assert list(df["run_id"]) == ["t0", "1", "2", "3"]
+    assert list(df["status"]) == ["ok"] * 4
+    _same_as_single_run(df.iloc[0], hes.simulate(truck, cycle, payload_fraction=0.0, record_steps=False))
+    _same_as_single_run(df.iloc[1], hes.simulate(small, cycle, payload_fraction=1.0, record_steps=False))
+    _same_as_single_run(df.iloc[2], hes.simulate(truck, cycle, payload_fraction=1.0, record_steps=False))
+    _same_as_single_run(df.iloc[3], hes.simulate(payload_fraction=0.25, passengers=0, record_steps=False))
+    assert df.loc[1, "vehicle_name"] == "small test truck" and df.loc[1, "mass_kg"] == 6000 + 4000
+    assert df.loc[0, "vehicle_sha256"] == df.loc[2, "vehicle_sha256"] != df.loc[1, "vehicle_sha256"]
+
+
+def test_overrides_have_their_physical_effect(truck):
+    """The speed trace is imposed, so without the crosswind correction (which is not linear in
+    CdA) the air-drag energy is proportional to CdA and the rolling energy to the rolling
+    resistance coefficient."""
+    spec = json.loads(open(truck).read())
+    spec["vehicle"]["crosswind_correction"] = "none"
+    df = hes.sweep(spec, None, {"cda_m2": [5.0, 5.5, 5.0, 5.0],
+                                 "rolling_resistance_coefficient": [0.008, 0.008, 0.0096, 0.008],
+                                 "final_drive_ratio": [3.7, 3.7, 3.7, 4.1]})
+    assert (df["status"] == "ok").all()
+    base, cda, rrc, axle = (df.iloc[i] for i in range(4))
+    assert cda["energy_kwh.air_drag"] / base["energy_kwh.air_drag"] == pytest.approx(1.1, rel=1e-12)
+    assert cda["energy_kwh.rolling_resistance"] == pytest.approx(base["energy_kwh.rolling_resistance"], rel=1e-12)
+    assert rrc["energy_kwh.rolling_resistance"] / base["energy_kwh.rolling_resistance"] == pytest.approx(1.2, rel=1e-12)
+    assert cda["co2_g_per_km"] > base["co2_g_per_km"] and rrc["co2_g_per_km"] > base["co2_g_per_km"]
+    assert axle["co2_g_per_km"] != base["co2_g_per_km"]
+    # The same as a single run of the edited vehicle file.
+    spec["vehicle"]["cda_m2"] = 5.5
+    _same_as_single_run(cda, hes.simulate(spec, record_steps=False))
+    spec["vehicle"]["cda_m2"] = 5.0
+    spec["final_drive"]["ratio"] = 4.1
+    _same_as_single_run(axle, hes.simulate(spec, record_steps=False))
+
+
+def test_failed_runs_are_rows_and_the_batch_goes_on(truck, data_dir, tmp_path):
+    bad_vehicle = str(data_dir / "bad" / "vehicle.curb_mass_kg__negative.json")
+    runs = [{"payload_fraction": 0.5},
+            {"vehicle": str(tmp_path / "missing.json")},
+            {"payload_fraction": 1.5},
+            {"vehicle": bad_vehicle},
+            {"vehicle": truck, "cda_m2": -1.0},
+            {"cycle": str(data_dir / "bad" / "cycle.speed_kmh__negative.csv")},
+            {"passengers": -2},
+            {"payload_fraction": 1.0}]
+    df = hes.batch(runs, workers=2)
+    assert list(df["status"]) == ["ok", "error", "error", "error", "error", "error", "error", "ok"]
+    errors = df["error"].tolist()
+    assert "missing.json" in errors[1] and errors[1].startswith("vehicle file:")
+    assert errors[2].startswith("payload_fraction:")
+    assert errors[3].startswith("vehicle.curb_mass_kg:")
+    assert errors[4].startswith("vehicle.cda_m2:")
+    assert errors[5].startswith("cycle")
+    assert errors[6].startswith("passengers:")
+    assert all("\n" not in e for e in errors[1:7])
+    assert df["co2_g_per_km"].isna().tolist() == [False, True, True, True, True, True, True, False]
+
+
+def test_malformed_runs_raise_naming_the_field():
+    with pytest.raises(hes.InputError) as e:
+        hes.batch([{"payload_fraction": 0.5}, {"cdA": 5.0}])
+    assert e.value.field == "runs[1].cdA"
+    with pytest.raises(hes.InputError) as e:
+        hes.batch([{"payload_fraction": "half"}])
+    assert e.value.field == "runs[0].payload_fraction"
+    with pytest.raises(hes.InputError) as e:
+        hes.batch([{"passengers": 2.5}])
+    assert e.value.field == "runs[0].passengers"
+    with pytest.raises(hes.InputError) as e:
+        hes.batch([{}], backend="gpu")
+    assert e.value.field == "backend"
+    with pytest.raises(hes.InputError):
+        hes.batch({"payload_fraction": 0.5})
+
+
+def test_each_distinct_vehicle_variant_is_parsed_once(truck, monkeypatch):
+    calls = []
+    real = hes._core.load_vehicle_json
+
+    def counting(text):
+        calls.append(len(text))
+        return real(text)
+
+    monkeypatch.setattr(batch_runs._core, "load_vehicle_json", counting)
+    runs = [{"vehicle": truck, "payload_fraction": p / 10, "cda_m2": cda} for p in range(6) for cda in (4.5, 5.0, 5.5)]
+    runs += [{"payload_fraction": p / 10} for p in range(6)]  # the embedded vehicle
+    df = hes.batch(runs, workers=2)
+    assert (df["status"] == "ok").all() and len(df) == 24
+    assert len(calls) == 4  # three CdA variants of the file, the embedded vehicle
+
+
+def test_serial_threads_processes_and_dask_give_the_same_numbers(truck):
+    pytest.importorskip("distributed")
+    runs = [{"vehicle": truck, "payload_fraction": (i % 11) / 10, "cda_m2": 4.5 + (i % 5) * 0.25, "run_id": f"r{i}"}
+            for i in range(48)] + [{"vehicle": "no-such-file.json"}, {"payload_fraction": 2}]
+    serial = hes.batch(runs, workers=1)
+    assert (serial["status"] == "ok").sum() == 48
+    pd.testing.assert_frame_equal(hes.batch(runs, workers=2, chunk_size=3), serial)
+    pd.testing.assert_frame_equal(hes.batch(runs, workers=2, backend="processes"), serial)
+    pd.testing.assert_frame_equal(hes.batch(runs, workers=2, backend="dask"), serial)  # its own LocalCluster
+
+
+def test_dask_on_a_given_scheduler_address():
+    distributed = pytest.importorskip("distributed")
+    runs = [{"payload_fraction": p / 4} for p in range(5)]
+    serial = hes.batch(runs, workers=1)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
+        pd.testing.assert_frame_equal(hes.batch(runs, backend="dask", scheduler=cluster.scheduler_address), serial)
+    import dask
+
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), pytest.raises(hes.InputError) as e:
+        hes.batch(runs, backend="dask", scheduler="tcp://127.0.0.1:1")
+    assert e.value.field == "scheduler"
+
+
+def test_parquet_streaming_and_resume(truck, tmp_path):
+    pytest.importorskip("pyarrow")
+    out = tmp_path / "results.parquet"
+    runs = [{"vehicle": truck, "payload_fraction": p / 5, "run_id": f"p{p}"} for p in range(6)] + [{"vehicle": "nope.json"}]
+    fresh = hes.batch(runs, workers=2)
+    first = hes.batch(runs[:3], out=out, workers=2)
+    assert first.attrs == {"runs_simulated": 3, "runs_reused": 0}
+    pd.testing.assert_frame_equal(pd.read_parquet(out), first)
+    again = hes.batch(runs, out=out, workers=2)
+    assert again.attrs == {"runs_simulated": 3, "runs_reused": 3}  # the failed run is tried again, not reused
+    pd.testing.assert_frame_equal(again, fresh)
+    pd.testing.assert_frame_equal(pd.read_parquet(out), fresh)
+    assert not os.path.exists(str(out) + ".parts")
+    # An interrupted batch leaves complete part files behind; they count as done.
+    parts = tmp_path / "results.parquet.parts"
+    parts.mkdir()
+    shutil.move(str(out), parts / "part-0.parquet")
+    resumed = hes.batch(runs, out=out)
+    assert resumed.attrs["runs_reused"] == 6
+    pd.testing.assert_frame_equal(resumed, fresh)
+    # run_id is a label, not part of the run: renamed runs are still done. A changed input is not.
+    renamed = hes.batch([dict(r, run_id=f"x{i}") for i, r in enumerate(runs[:6])], out=out)
+    assert renamed.attrs["runs_reused"] == 6 and renamed["run_id"].tolist()[0] == "x0"
+    changed = hes.batch([dict(runs[0], cda_m2=5.1)], out=out)
+    assert changed.attrs["runs_reused"] == 0
+    (tmp_path / "bad.parquet").write_text("not parquet")
+    with pytest.raises(hes.InputError) as e:
+        hes.batch(runs[:1], out=tmp_path / "bad.parquet")
+    assert e.value.field == "out"
+
+
+def test_sweep_tables():
+    grid = hes.sweep(None, None, {"payload_fraction": [0.0, 1.0], "cda_m2": [4.5, 5.0, 5.5]}, product=True, workers=2)
+    assert len(grid) == 6
+    assert grid["payload_fraction"].tolist() == [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]
+    assert grid["cda_m2"].tolist() == [4.5, 5.0, 5.5] * 2
+    assert grid["co2_g_per_km"].is_monotonic_increasing  # more drag, then more mass
+    frame = hes.sweep(None, None, pd.DataFrame({"payload_fraction": [0.0, 1.0]}))
+    assert frame["co2_g_per_km"].tolist() == grid["co2_g_per_km"].iloc[[1, 4]].tolist()
+    with pytest.raises(hes.InputError) as e:
+        hes.sweep(None, None, {"payload_fraction": [0.0, 1.0], "cda_m2": [4.5]})
+    assert "product=True" in e.value.reason
+    with pytest.raises(hes.InputError):
+        hes.sweep(None, None, [{"vehicle": "x.json"}])
+
+
+def test_progress_bar_only_when_asked_or_long_on_a_terminal(capsys):
+    hes.batch([{}] * 3, workers=1)
+    assert capsys.readouterr().err == ""  # short, and not a terminal
+    pytest.importorskip("tqdm")
+    hes.batch([{}] * 3, workers=1, progress=True)
+    assert "3/3" in capsys.readouterr().err
+
+
+def test_hes_batch_command(hes_command, truck, tmp_path):
+    pytest.importorskip("pyarrow")
+    (tmp_path / "runs.csv").write_text(
+        "# two good runs and one failing\n"
+        f"run_id,vehicle,payload_fraction,cda_m2\nfull,{truck},1.0,\nlight,,0.1,5.5\nlost,missing.json,,\n")
+    out = tmp_path / "out"
+    done = subprocess.run([hes_command, "batch", str(tmp_path / "runs.csv"), "--out", str(out), "--workers", "2"],
+                          capture_output=True, text=True)
+    assert done.returncode == 1, done.stderr  # one run failed
+    assert "run lost: vehicle file: cannot open" in done.stderr and str(tmp_path / "missing.json") in done.stderr
+    assert "3 runs: 2 ok, 1 failed" in done.stdout
+    csv = pd.read_csv(out / "results.csv")
+    parquet = pd.read_parquet(out / "results.parquet")
+    assert csv["run_id"].tolist() == ["full", "light", "lost"]
+    assert csv["co2_g_per_km"][0] == pytest.approx(hes.simulate(truck, payload_fraction=1.0).summary["co2_g_per_km"], rel=1e-14)
+    spec = json.loads(hes.default_vehicle_text())
+    spec["vehicle"]["cda_m2"] = 5.5
+    assert parquet["co2_g_per_km"][1] == hes.simulate(spec, payload_fraction=0.1, record_steps=False).summary["co2_g_per_km"]
+    again = subprocess.run([hes_command, "batch", str(tmp_path / "runs.csv"), "--out", str(out)], capture_output=True, text=True)
+    assert "0 simulated, 2 taken from the earlier results" in again.stdout  # the missing file fails again
+
+
+@pytest.mark.parametrize("content, where", [
+    ("run_id,payload_fraction\na,0.5\nb,heavy\n", "row 2 (line 3) payload_fraction"),
+    ("run_id,cdA\na,5\n", "line 1 column 'cdA'"),
+    ("run_id,passengers\na,1,2\n", "row 1 (line 2)"),
+    ("# only a comment\n", "no header row"),
+])
+def test_hes_batch_bad_runs_file_is_one_line(hes_command, tmp_path, content, where):
+    path = tmp_path / "runs.csv"
+    path.write_text(content)
+    done = subprocess.run([hes_command, "batch", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hes: error: " + str(path)) and where in lines[0], done.stderr
+    assert not (tmp_path / "out" / "results.parquet").exists()

@@ -1,0 +1,162 @@
+"""Benchmark of hes.batch: runs per second for N summary-only runs of the default vehicle on its
+cycle (the embedded truck and demonstration cycle), on one thread, on all local cores with
+threads and with processes, and on a local Dask cluster, beside the C++ figure of one run
+(`hes_bench`, median). Figures, not a test: nothing passes or fails, except that every backend
+must give the same numbers as the serial batch (checked, printed).
+
+    cmake --build build/cpp --target hes_bench      # (scripts/test.sh builds it)
+    python benchmarks/bench_batch.py [--runs 10000] [--repeats 3]
+
+The target of issue 7: the batch on all local cores within 25 % of (cores x the single-run C++
+rate). The machine may be shared: the load average is printed before and after each figure.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import time
+from pathlib import Path
+
+import pandas as pd
+
+import hes
+from hes import _core, batch_runs
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def cpp_single_run_s() -> float | None:
+    binary = REPO / "build" / "cpp" / "hes_bench"
+    if not binary.exists():
+        print(f"{binary} missing: build it with `cmake --build build/cpp --target hes_bench`; C++ figure skipped")
+        return None
+    out = subprocess.run([str(binary), "500"], capture_output=True, text=True, check=True).stdout
+    return json.loads(out)["median_s_summary_only"]
+
+
+def python_breakdown(repeats: int = 300) -> dict:
+    """Median cost of each part of one batch run on one thread (seconds)."""
+    vehicle, v_record = hes.load_vehicle(None)
+    cycle, c_record = hes.load_cycle(None)
+    records = [v_record, c_record]
+
+    def median(fn):
+        for _ in range(10):
+            fn()
+        times = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t)
+        return statistics.median(times)
+
+    output = _core.run_loaded(vehicle, cycle, records, record_steps=False)
+    text = output.summary_json()
+    document = batch_runs._loads(text)
+    return {
+        "core call (run_loaded, summary only)": median(lambda: _core.run_loaded(vehicle, cycle, records, record_steps=False)),
+        "summary document to JSON text (C++ summary_json)": median(output.summary_json),
+        f"JSON text to dict ({batch_runs._loads.__module__}.loads)": median(lambda: batch_runs._loads(text)),
+        "flatten to columns": median(lambda: batch_runs.flatten_document(document)),
+    }
+
+
+def timed_batch(runs, repeats, **options):
+    times, frame = [], None
+    for _ in range(repeats):
+        before = load()
+        t = time.perf_counter()
+        frame = hes.batch(runs, progress=False, **options)
+        times.append(time.perf_counter() - t)
+        shown = {k: (v if k != "scheduler" else "client") for k, v in options.items()}
+        print(f"    {shown}: {len(runs) / times[-1]:.0f} runs/s (load before {before}, after {load()})")
+    return statistics.median(times), min(times), frame
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=10000)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--backends", default="serial,threads,processes,dask")
+    args = ap.parse_args()
+    cores = batch_runs._default_workers()
+    runs = [{}] * args.runs  # the default vehicle on its cycle, summary only
+    print(f"machine: {platform.machine()}, {cores} usable cores, python {platform.python_version()}, hes {hes.__version__}, "
+          f"parser {batch_runs._loads.__module__}; load {load()}")
+    cpp = cpp_single_run_s()
+    parts = python_breakdown()
+    results = {}
+    wanted = args.backends.split(",")
+    configs = {"serial": ("one thread", dict(workers=1)),
+               "threads": (f"threads, {cores} workers", dict(workers=cores, backend="threads")),
+               "processes": (f"processes, {cores} workers", dict(workers=cores, backend="processes")),
+               "dask": (f"Dask LocalCluster, {cores} worker processes (cluster start included)",
+                        dict(workers=cores, backend="dask"))}
+    if "dask" in wanted:
+        wanted.append("dask_running")
+    reference = None
+    for name in wanted:
+        cluster = client = None
+        if name == "dask_running":
+            from distributed import Client, LocalCluster
+
+            cluster = LocalCluster(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=40)
+            client = Client(cluster)
+            label, options = (f"Dask LocalCluster, {cores} worker processes (already running)",
+                              dict(backend="dask", scheduler=client))
+        else:
+            label, options = configs[name]
+        print(f"  {label}:")
+        try:
+            med, best, frame = timed_batch(runs, args.repeats, **options)
+        finally:
+            if client is not None:
+                client.close()
+                cluster.close()
+        same = None
+        if reference is None:
+            reference = frame
+        else:
+            try:
+                pd.testing.assert_frame_equal(frame, reference)
+                same = True
+            except AssertionError:
+                same = False
+        results[name] = (label, med, best, same, int((frame["status"] == "ok").sum()))
+
+    print()
+    print("| where | runs/s (median) | runs/s (best) | per run | vs cores x C++ single-run rate | same numbers as serial |")
+    print("|---|---:|---:|---:|---:|---|")
+    if cpp:
+        print(f"| C++ `hes_bench`, one run (summary only, median of 500) | {1 / cpp:.0f} | | {cpp * 1e3:.3f} ms | "
+              f"1 core: 100 % | |")
+    for name, (label, med, best, same, ok) in results.items():
+        rate, best_rate = args.runs / med, args.runs / best
+        n = 1 if name == "serial" else cores
+        share = f"{rate / (n / cpp) * 100:.0f} % of {n} x C++" if cpp else "-"
+        print(f"| hes.batch, {label}, {args.runs} runs | {rate:.0f} | {best_rate:.0f} | {med / args.runs * 1e3:.3f} ms | "
+              f"{share} | {'(reference)' if same is None else ('yes' if same else 'NO')} |")
+    print()
+    print("One run on one thread, by part (median):")
+    for part, seconds in parts.items():
+        print(f"- {part}: {seconds * 1e6:.0f} us")
+    if cpp:
+        target = cores / cpp * 0.75
+        best_parallel = max((args.runs / results[n][1] for n in results if n != "serial"), default=None)
+        if best_parallel:
+            verdict = "met" if best_parallel >= target else f"missed by {(1 - best_parallel / target) * 100:.0f} %"
+            print(f"\nTarget (>= 75 % of {cores} x {1 / cpp:.0f} = {target:.0f} runs/s): best parallel median "
+                  f"{best_parallel:.0f} runs/s, {verdict}.")
+
+
+if __name__ == "__main__":
+    main()

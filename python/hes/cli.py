@@ -44,7 +44,16 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
+    for module in _command_modules().values():
+        module.add_parser(sub)
     return p
+
+
+def _command_modules():
+    """Subcommands that live in their own modules: each has add_parser(subparsers) and main(args)."""
+    from . import fleet
+
+    return {"fleet": fleet}
 
 
 def _vecto(args) -> int:
@@ -89,6 +98,9 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "vecto":
             return _vecto(args)
+        modules = _command_modules()
+        if args.command in modules:
+            return modules[args.command].main(args)
         _parser().print_help()
         return 2
     except _core.InputError as e:

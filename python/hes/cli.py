@@ -6,7 +6,6 @@ import argparse
 import sys
 
 from . import _core
-from . import batch_cli, validation_cli
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -45,9 +44,16 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
-    batch_cli.add_parser(sub)
-    validation_cli.add_parser(sub)
+    for module in _command_modules().values():
+        module.add_parser(sub)
     return p
+
+
+def _command_modules():
+    """Subcommands that live in their own modules: each has add_parser(subparsers) and main(args)."""
+    from . import batch_cli, fleet, validation_cli
+
+    return {"fleet": fleet, "batch": batch_cli, "validate": validation_cli}
 
 
 def _vecto(args) -> int:
@@ -92,10 +98,9 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "vecto":
             return _vecto(args)
-        if args.command == "batch":
-            return batch_cli.main(args)
-        if args.command == "validate":
-            return validation_cli.main(args)
+        modules = _command_modules()
+        if args.command in modules:
+            return modules[args.command].main(args)
         _parser().print_help()
         return 2
     except _core.InputError as e:

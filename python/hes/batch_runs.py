@@ -466,21 +466,19 @@ def _execute(jobs, backend: str, workers: int, scheduler, on_done):
             for job in jobs:
                 on_done(run_chunk(*job, vehicles, cycles))
             return
-        from concurrent.futures import ThreadPoolExecutor, as_completed
-        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="hes-batch") as pool:
-            futures = {pool.submit(run_chunk, *job, vehicles, cycles): job for job in jobs}
-            for future in as_completed(futures):
-                on_done(future.result())
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="hes-batch")
+        _drain(pool, {pool.submit(run_chunk, *job, vehicles, cycles): job for job in jobs}, on_done)
         return
     if backend == "processes":
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import ProcessPoolExecutor
+
         # forkserver: no fork of a process that may hold threads (the caller's, tqdm's).
         context = multiprocessing.get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            futures = {pool.submit(run_chunk, *job): job for job in jobs}
-            for future in as_completed(futures):
-                on_done(_job_result(future, futures[future]))
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+        _drain(pool, {pool.submit(run_chunk, *job): job for job in jobs}, on_done)
         return
     if backend == "dask":
         try:
@@ -514,6 +512,20 @@ def _execute(jobs, backend: str, workers: int, scheduler, on_done):
                 cluster.close()
         return
     _error("backend", f'must be one of {", ".join(BACKENDS)}, got "{backend}"')
+
+
+def _drain(pool, futures: dict, on_done) -> None:
+    """Hands each finished job to on_done; on an interrupt, drops the jobs not started and returns
+    at once (the caller saves what finished)."""
+    from concurrent.futures import as_completed
+
+    try:
+        for future in as_completed(futures):
+            on_done(_job_result(future, futures[future]))
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _job_result(future, job):
@@ -581,7 +593,7 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
             continue
         texts[variant_sha] = (text, source, variant_sha)
         payloads[record[2]] = (payload, record)
-        row["run_key"] = run_key(variant_sha, record[2], spec)
+        row["run_key"] = run_key(row["vehicle_sha256"], record[2], spec)
         tasks.append((spec.index, variant_sha, record[2], spec.payload_fraction, spec.passengers, spec.model))
 
     reused = 0

@@ -252,3 +252,25 @@ def test_hes_batch_bad_runs_file_is_one_line(hes_command, tmp_path, content, whe
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hes: error: " + str(path)) and where in lines[0], done.stderr
     assert not (tmp_path / "out" / "results.parquet").exists()
+
+
+def test_an_interrupted_batch_keeps_what_finished(tmp_path, monkeypatch):
+    pytest.importorskip("pyarrow")
+    out = tmp_path / "results.parquet"
+    runs = [{"payload_fraction": p / 10} for p in range(10)]
+    real, calls = batch_runs.run_chunk, []
+
+    def interrupted(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(batch_runs, "run_chunk", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        hes.batch(runs, workers=1, chunk_size=2, out=out)
+    assert not out.exists() and len(list((tmp_path / "results.parquet.parts").glob("*.parquet"))) == 1
+    monkeypatch.setattr(batch_runs, "run_chunk", real)
+    resumed = hes.batch(runs, workers=1, out=out)
+    assert resumed.attrs == {"runs_simulated": 6, "runs_reused": 4}
+    pd.testing.assert_frame_equal(resumed, hes.batch(runs, workers=2))

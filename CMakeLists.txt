@@ -42,21 +42,25 @@ hes_bytes(${HES_DEFAULT_CYCLE_FILE} HES_CYCLE_BYTES)
 configure_file(cpp/src/embedded_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_data.cpp @ONLY)
 
 add_library(hes_core STATIC
-  cpp/src/lookup.cpp
+  cpp/src/lookup/curve.cpp
+  cpp/src/lookup/row_map.cpp
   cpp/src/components.cpp
   cpp/src/vehicle_json.cpp
   cpp/src/cycle.cpp
-  cpp/src/simulator.cpp
+  cpp/src/model/options.cpp
+  cpp/src/prepare.cpp
+  cpp/src/simulate.cpp
   cpp/src/run.cpp
   cpp/src/sha256.cpp
-  cpp/src/triangulation.cpp
+  cpp/src/lookup/triangulated_map.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_data.cpp)
 add_library(hes::core ALIAS hes_core)
 set_target_properties(hes_core PROPERTIES EXPORT_NAME core OUTPUT_NAME hes_core)
 target_include_directories(hes_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(hes_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+find_package(Threads REQUIRED)
+target_link_libraries(hes_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(hes_core PRIVATE -Wall -Wextra)
 
 if(HES_BUILD_CLI)

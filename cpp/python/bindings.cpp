@@ -7,6 +7,7 @@
 
 #include "hes/error.hpp"
 #include "hes/run.hpp"
+#include "hes/units.hpp"
 
 namespace py = pybind11;
 
@@ -60,7 +61,7 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("mass_kg", &hes::Vehicle::mass_kg)
         .def_readonly("payload_kg", &hes::Vehicle::payload_kg)
         .def_readonly("wheel_radius_m", &hes::Vehicle::wheel_radius_m)
-        .def_property_readonly("rated_speed_rpm", [](const hes::Vehicle& v) { return v.engine.rated_speed * 30 / M_PI; })
+        .def_property_readonly("rated_speed_rpm", [](const hes::Vehicle& v) { return v.engine.rated_speed * hes::kRadpsToRpm; })
         .def_property_readonly("max_power_kw", [](const hes::Vehicle& v) { return v.engine.max_power_w * 1e-3; })
         .def_property_readonly("gears", [](const hes::Vehicle& v) { return v.gearbox.gears.size(); })
         .def_property_readonly("shift_thresholds", [](const hes::Vehicle& v) {

@@ -61,7 +61,6 @@ Curve1D vecto_crosswind_factor(VehicleCategory category, double cda0) {
         case VehicleCategory::Bus: a1 = -0.000794, a2 = 0.02109, a3 = -0.00109; break;
         default: a1 = 0.013526, a2 = 0.017746, a3 = -0.000666; break;  // RigidSolo
     }
-    const double kPi = 3.14159265358979323846;
     const double wind = 3.0;  // m/s
     std::vector<double> speed{0.0}, factor{0.0};
     for (int kmh = 60; kmh <= 100; kmh += 5) {

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hes/error.hpp"
+#include "hes/units.hpp"
 
 namespace hes {
 
@@ -126,7 +127,7 @@ std::string summary_json(const RunOutput& out) {
                     {"crosswind_correction", v.crosswind_model},
                     {"rolling_resistance_coefficient", r.rolling_resistance_coefficient},
                     {"engine_inertia_kgm2", r.engine_inertia_kgm2},
-                    {"rated_speed_rpm", v.engine.rated_speed * 30.0 / 3.14159265358979323846},
+                    {"rated_speed_rpm", v.engine.rated_speed * 30.0 / kPi},
                     {"max_power_kw", v.engine.max_power_w * 1e-3},
                     {"gears", v.gearbox.gears.size()},
                     {"retarder", to_string(v.retarder.position)}};
@@ -152,10 +153,11 @@ std::string steps_csv(const RunOutput& out) {
         for (int c = 0; c < kStepColumnCount; ++c) {
             if (c) csv += ',';
             const double x = s(i, c);
-            if (c == kPhase) {
+            const ColumnKind kind = step_column_kind(c);
+            if (kind == ColumnKind::Phase) {
                 const int p = static_cast<int>(x);
                 if (p >= 0 && p < static_cast<int>(out.phase_names.size())) csv += out.phase_names[p];
-            } else if (c == kGear || c == kClutchState || c == kSpeedReduced) {
+            } else if (kind == ColumnKind::Integer) {
                 csv += std::to_string(static_cast<int>(x));
             } else {
                 append_number(csv, x);

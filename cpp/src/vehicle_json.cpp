@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hes/error.hpp"
+#include "hes/units.hpp"
 #include "hes/vehicle.hpp"
 
 namespace hes {
@@ -17,7 +18,6 @@ using json = nlohmann::json;
 
 namespace {
 
-constexpr double kRpmToRadps = 3.14159265358979323846 / 30.0;
 constexpr int kFormatVersion = 1;
 
 std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "hes/error.hpp"
-#include "hes/triangulation.hpp"
+#include "hes/lookup/triangulated_map.hpp"
 
 using hes::TriangulatedMap;
 

@@ -1,12 +1,16 @@
-// The vehicle as the simulation uses it: SI units (m, s, kg, N, Nm, rad/s, W, kg/s), every table
-// already validated and turned into a lookup. Built only by load_vehicle_json (vehicle_json.cpp),
-// so validation lives in one place.
+// The vehicle's parameters as the simulation uses them: SI units (m, s, kg, N, Nm, rad/s, W, kg/s),
+// every table already validated and turned into a lookup. Built only by load_vehicle_json
+// (vehicle_json.cpp), so validation lives in one place. Nothing here changes during a run: the
+// per-run state (operating point, engine history, lookup cursors) lives in the simulation, and
+// what is derived from a vehicle and its options once lives in hes/prepared.hpp.
 #pragma once
 
 #include <string>
 #include <vector>
 
-#include "hes/lookup.hpp"
+#include "hes/lookup/curve.hpp"
+#include "hes/lookup/row_map.hpp"
+#include "hes/units.hpp"
 
 namespace hes {
 
@@ -126,14 +130,6 @@ struct Vehicle {
     GearStage final_drive;
     Retarder retarder;
 };
-
-constexpr double kPassengerMassKg = 65.0;
-constexpr double kAirDensity = 1.188;    // kg/m3, paper section 2.2.1
-constexpr double kGravity = 9.81;        // m/s2
-constexpr double kCo2PerDiesel = 3.146;  // kg CO2 per kg diesel, paper section 2.2.3
-constexpr double kCo2PerCng = 2.772;     // kg CO2 per kg CNG (carbon fraction 0.756)
-constexpr double kDieselCarbonPerLitre = 707.0;  // g/L, Korean standard SW_carbon, eq. 20
-constexpr double kCngDensityNormal = 0.7168;     // kg/Nm3, methane at 0 degC and 101.325 kPa
 
 // Parses and validates a native vehicle file (JSON text). Throws InputError naming the field.
 Vehicle load_vehicle_json(const std::string& json_text);

@@ -1,4 +1,4 @@
-#include "hes/triangulation.hpp"
+#include "hes/lookup/triangulated_map.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,0 +1,29 @@
+#include "hes/lookup/curve.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "hes/error.hpp"
+
+namespace hes {
+
+static void check_axis(const std::vector<double>& x, const std::string& field) {
+    if (x.size() < 2) throw InputError(field, "needs at least 2 points, has " + std::to_string(x.size()));
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        if (!std::isfinite(x[i])) throw InputError(field, "value is not finite, point " + std::to_string(i));
+        if (i > 0 && !(x[i] > x[i - 1]))
+            throw InputError(field, "values must increase strictly, point " + std::to_string(i));
+    }
+}
+
+Curve1D::Curve1D(std::vector<double> x, std::vector<double> y, const std::string& field)
+    : x_(std::move(x)), y_(std::move(y)) {
+    if (x_.size() != y_.size())
+        throw InputError(field, "axis and values differ in length (" + std::to_string(x_.size()) + " vs " +
+                                    std::to_string(y_.size()) + ")");
+    check_axis(x_, field);
+    for (std::size_t i = 0; i < y_.size(); ++i)
+        if (!std::isfinite(y_[i])) throw InputError(field, "value is not finite, point " + std::to_string(i));
+}
+
+}  // namespace hes

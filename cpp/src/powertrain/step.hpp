@@ -1,0 +1,132 @@
+// One step in one gear, backward along the chain: road load -> wheel -> final drive -> retarder
+// -> gearbox -> clutch -> engine; then forward again where the engine motors on its drag curve or
+// the clutch is open (the brakes take the rest). Gear 0 while moving is neutral, a step at rest
+// is standstill. The ledger terms are booked by the stage they belong to.
+#pragma once
+
+#include <algorithm>
+
+#include "clutch.hpp"
+#include "engine.hpp"
+#include "final_drive.hpp"
+#include "fuel.hpp"
+#include "gearbox.hpp"
+#include "neutral.hpp"
+#include "retarder.hpp"
+#include "road_load.hpp"
+#include "standstill.hpp"
+#include "wheel.hpp"
+
+namespace hes {
+
+class Powertrain {
+public:
+    Powertrain(const PreparedVehicle& p, RunState& st) : p_(p), v_(*p.vehicle), e_(*p.engine.engine), st_(st) {
+        st_.cursors.gears.resize(p.gears.size());
+        st_.history.speed = e_.idle_speed;
+    }
+
+    const PreparedVehicle& prepared() const { return p_; }
+    int gears() const { return static_cast<int>(p_.gears.size()); }
+
+    // Per step: its length and the engine's history (the VECTO step scheme takes the inertia
+    // power from consecutive end speeds; its idle controller needs the time since the gearbox
+    // went to neutral and the engine power just before).
+    void begin_step(double dt, const EngineHistory& h) {
+        st_.step_dt = dt;
+        st_.history = h;
+    }
+
+    OperatingPoint standstill() { return hes::standstill(p_.engine, st_); }
+
+    double fuel_rate(const OperatingPoint& op) { return fuel_map_rate(p_.engine, op, st_); }
+
+    // gear 0 while moving: neutral (an imposed gear sequence's traction interruption).
+    OperatingPoint solve(double v0, double v1, double dt, const Slope& grade, int gear) {
+        StepKinematics k;
+        k.v0 = v0, k.v1 = v1, k.dt = dt;
+        k.vm = 0.5 * (v0 + v1);
+        if (k.vm <= 0) return standstill();
+        k.a = (v1 - v0) / dt;
+        k.v_drive = p_.engine.end_of_step ? v1 : k.vm;
+        Cursors& cur = st_.cursors;
+
+        const RoadForces forces = road_forces(p_.road, k, grade, cur.crosswind);
+        OperatingPoint op;
+        op.gear = gear;
+        book_road_loads(forces, k.v_drive, op);
+        const WheelDemand wheel = wheel_demand(p_.road, k, forces, op);
+        op.p[kAuxiliaries] = p_.engine.aux_power_w;
+
+        const Stage& fd = p_.final_drive;
+        const double w_fd_in = final_drive_input_speed(fd, wheel);
+        const double t_ret_out = retarder_torque(v_.retarder, RetarderPosition::GearboxOutput, w_fd_in, cur.retarder);
+        if (gear == 0) return neutral(p_, st_, op, wheel, w_fd_in, t_ret_out);
+
+        const Stage& gb = p_.gears[gear - 1];
+        StageCursor& gb_cur = cur.gears[gear - 1];
+        const GearboxShaft shaft = gearbox_input(fd, gb, w_fd_in, wheel.acceleration, p_.options.model.gearbox_inertia_kgm2);
+        const double w_gb_in = shaft.speed;
+        const double t_ret_in = retarder_torque(v_.retarder, RetarderPosition::GearboxInput, w_gb_in, cur.retarder);
+
+        // Backward from the wheel to the clutch.
+        double t_fd_in = stage_input(fd, w_fd_in, wheel.torque, cur.final_drive);
+        double t_gb_out = t_fd_in + t_ret_out;
+        double t_gb_in = stage_input(gb, w_gb_in, t_gb_out, gb_cur);
+        double t_clutch = t_gb_in + t_ret_in + shaft.inertia_torque;  // driveline side of the clutch
+        op.gearbox_input_speed = w_gb_in;
+
+        const ClutchState_ cl = clutch(p_.clutch, e_, w_gb_in, shaft.acceleration, t_clutch);
+        op.clutch = cl.state;
+        op.engine_speed = cl.engine_speed;
+        const double torque_factor = cl.torque_factor;
+        const double w_e = op.engine_speed;
+        const double t_aux = p_.engine.aux_power_w / w_e;
+        const double t_inertia = engine_inertia_torque(p_.engine, w_e, st_.history.speed, dt, cl.engine_acceleration);
+        op.full_load = engine_full_load(e_, w_e, cur);
+        op.drag = e_.drag_torque(w_e, cur.drag);
+
+        double t_brake = 0;
+        bool forward = false;
+        double t_engine_side = t_clutch * torque_factor;
+        if (op.clutch == kClutchOpen) {
+            t_clutch = t_engine_side = 0;
+            forward = true;
+        } else if (t_engine_side + t_inertia + t_aux < op.drag) {
+            // The engine motors on its drag curve without fuel; the brakes take the rest.
+            t_engine_side = op.drag - t_inertia - t_aux;
+            t_clutch = t_engine_side / torque_factor;
+            op.fuel_cut = true;
+            forward = true;
+        }
+        double t_fd_out = wheel.torque;
+        if (forward) {
+            t_gb_in = t_clutch - t_ret_in - shaft.inertia_torque;
+            t_gb_out = stage_output(gb, w_gb_in, t_gb_in, gb_cur);
+            t_fd_in = t_gb_out - t_ret_out;
+            t_fd_out = stage_output(fd, w_fd_in, t_fd_in, cur.final_drive);
+            t_brake = std::max(0.0, t_fd_out - wheel.torque);
+            t_fd_out = wheel.torque + t_brake;
+        }
+        op.clutch_torque = t_clutch;
+        op.engine_torque = t_engine_side + t_inertia + t_aux;
+
+        op.p[kBrake] = t_brake * wheel.speed;
+        book_axle_loss(t_fd_in, w_fd_in, t_fd_out, wheel.speed, op);
+        op.p[kRetarderLoss] = t_ret_out * w_fd_in + t_ret_in * w_gb_in;
+        book_gearbox(t_gb_in, w_gb_in, t_gb_out, w_fd_in, shaft.inertia_torque, op);
+        op.p[kClutchLoss] = t_engine_side * w_e - t_clutch * w_gb_in;
+        op.p[kEngineInertia] = t_inertia * w_e;
+        op.p_engine = op.engine_torque * w_e;
+        op.feasible = op.engine_torque <= op.full_load * (1 + 1e-12) && w_e <= e_.max_speed * (1 + 1e-12);
+        return op;
+    }
+
+private:
+    const PreparedVehicle& p_;
+    const Vehicle& v_;
+    const Engine& e_;
+    RunState& st_;
+};
+
+}  // namespace hes

@@ -1,0 +1,208 @@
+// Preparing a vehicle once for many runs (triangulations, per-axle rolling resistance, crosswind
+// table, engine inertia, clutch constants), its parameter variants, and simulate_many's thread
+// pool.
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <mutex>
+#include <thread>
+
+#include "hes/error.hpp"
+#include "hes/prepared.hpp"
+#include "hes/simulator.hpp"
+#include "hes/units.hpp"
+
+namespace hes {
+
+namespace {
+
+// VECTO's inverse loss-map lookup (notes 4.3): points (w_in, T_out) -> T_in triangulated per
+// stage; no loss outside the map.
+std::shared_ptr<const TriangulatedMap> triangulate_stage(const GearStage& g, const std::string& field) {
+    const RowMap& m = g.loss_map();
+    std::vector<double> w, t_out, t_in;
+    for (std::size_t r = 0; r < m.rows(); ++r)
+        for (std::size_t i = m.row_begin(r); i < m.row_begin(r) + m.row_size(r); ++i) {
+            w.push_back(m.row_s(r));
+            t_out.push_back((m.x()[i] - m.z()[i]) * g.ratio());
+            t_in.push_back(m.x()[i]);
+        }
+    return std::make_shared<const TriangulatedMap>(w, t_out, t_in, field);
+}
+
+Stage make_stage(const GearStage& g, MapLookup lookup, const std::string& field) {
+    Stage s;
+    s.gear = &g;
+    s.ratio = g.ratio();
+    s.loss = g.has_loss_map() ? StageLoss::RowMap : StageLoss::Efficiency;
+    if (g.has_loss_map() && lookup == MapLookup::VectoTriangulated) {
+        s.inverse = triangulate_stage(g, field);
+        s.loss = StageLoss::Triangulated;
+    }
+    return s;
+}
+
+double rolling_resistance(const Vehicle& v, const ModelOptions& o, double mass_kg, double file_value) {
+    if (o.rolling_resistance != RollingResistanceModel::VectoAxles) return file_value;
+    if (v.axles.empty()) throw InputError("vehicle.axles", "needed by the model option rolling_resistance=vecto_axles");
+    return vecto_rolling_resistance(v.axles, mass_kg);
+}
+
+void check_range(double v, const std::string& field, double lo, double hi) {
+    if (!(v >= lo && v <= hi))
+        throw InputError(field, "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
+}
+
+// The final drive rebuilt with another ratio, as the vehicle file with that ratio would give it.
+GearStage with_ratio(const GearStage& g, double ratio) {
+    if (!g.has_loss_map()) return GearStage::with_efficiency(ratio, g.efficiency());
+    const RowMap& m = g.loss_map();
+    std::vector<double> w, t_in, loss;
+    for (std::size_t r = 0; r < m.rows(); ++r)
+        for (std::size_t i = m.row_begin(r); i < m.row_begin(r) + m.row_size(r); ++i)
+            w.push_back(m.row_s(r)), t_in.push_back(m.x()[i]), loss.push_back(m.z()[i]);
+    return GearStage::with_loss_map(ratio, w, t_in, loss, "final_drive.loss_map");
+}
+
+void check_variant(const Variant& x) {
+    if (x.payload_fraction >= 0) check_range(x.payload_fraction, "payload_fraction", 0.0, 1.0);
+    if (x.passengers > 1000) throw InputError("passengers", "must be a whole number in [0, 1000]");
+    if (x.cda_m2 != 0) check_range(x.cda_m2, "cda_m2", 0.1, 30.0);
+    if (x.rolling_resistance_coefficient != 0)
+        check_range(x.rolling_resistance_coefficient, "rolling_resistance_coefficient", 1e-4, 0.1);
+    if (x.final_drive_ratio != 0 && !(x.final_drive_ratio > 0 && std::isfinite(x.final_drive_ratio)))
+        throw InputError("final_drive_ratio", "must be positive");
+}
+
+}  // namespace
+
+std::shared_ptr<const PreparedVehicle> prepare(const Vehicle& vehicle, const Options& options) {
+    if (vehicle.gearbox.gears.empty()) throw InputError("gearbox.gears", "empty");
+    auto p = std::make_shared<PreparedVehicle>();
+    auto v = std::make_shared<const Vehicle>(vehicle);
+    const ModelOptions& o = options.model;
+    const Engine& e = v->engine;
+    p->vehicle = v;
+    p->options = options;
+    p->payload_fraction = v->payload_fraction;
+    p->passengers = v->passengers;
+    p->payload_kg = v->payload_kg;
+
+    RoadLoadParams& r = p->road;
+    r.mass_kg = v->mass_kg;
+    r.rolling_resistance_coefficient = rolling_resistance(*v, o, v->mass_kg, v->rolling_resistance_coefficient);
+    r.cda_m2 = v->cda_m2;
+    r.crosswind = std::shared_ptr<const Curve1D>(v, &v->crosswind_factor);  // aliasing: lives with the vehicle
+    r.vecto_air_drag = o.air_drag == AirDragModel::Vecto;
+    r.wheel_radius_m = v->wheel_radius_m;
+    r.wheels_inertia_kgm2 = v->wheels_inertia_kgm2;
+
+    p->final_drive = make_stage(v->final_drive, o.loss_maps, "final_drive.loss_map");
+    for (std::size_t i = 0; i < v->gearbox.gears.size(); ++i)
+        p->gears.push_back(make_stage(v->gearbox.gears[i], o.loss_maps, "gearbox.gears[" + std::to_string(i) + "].loss_map"));
+
+    p->clutch.model = o.clutch;
+    const double rated = e.rated_speed, idle = e.idle_speed;
+    p->clutch.vecto_slip_k = 0.03 / ((idle + 0.03 * (rated - idle)) / rated);
+
+    EngineParams& ep = p->engine;
+    ep.engine = &v->engine;
+    ep.inertia_kgm2 = o.engine_inertia == EngineInertiaModel::Vecto ? 1.3 + 0.41 + 0.27 * e.displacement_m3 * 1e3 : e.inertia_kgm2;
+    ep.end_of_step = o.step == StepScheme::VectoEndOfStep;
+    ep.aux_power_w = v->aux_power_w;
+    if (o.fuel_map == MapLookup::VectoTriangulated) {
+        // VECTO triangulates (torque [Nm], speed [rpm]) raw: the units shape the triangles.
+        const RowMap& m = e.fuel_map;
+        std::vector<double> t, n, f;
+        for (std::size_t row = 0; row < m.rows(); ++row)
+            for (std::size_t i = m.row_begin(row); i < m.row_begin(row) + m.row_size(row); ++i)
+                t.push_back(m.x()[i]), n.push_back(m.row_s(row) * kRadpsToRpm), f.push_back(m.z()[i]);
+        ep.fuel_tri = std::make_shared<const TriangulatedMap>(t, n, f, "engine.fuel_map");
+    }
+    return p;
+}
+
+std::shared_ptr<const PreparedVehicle> prepare(const PreparedVehicle& base, const Variant& x) {
+    check_variant(x);
+    auto p = std::make_shared<PreparedVehicle>(base);  // shares every table
+    const Vehicle& v = *base.vehicle;
+    if (x.payload_fraction >= 0 || x.passengers >= 0) {
+        if (x.payload_fraction >= 0) p->payload_fraction = x.payload_fraction;
+        if (x.passengers >= 0) p->passengers = x.passengers;
+        // As apply_loading computes it.
+        p->payload_kg = v.max_payload_kg * p->payload_fraction + kPassengerMassKg * p->passengers;
+        p->road.mass_kg = v.curb_mass_kg + p->payload_kg;
+    }
+    const double file_crr = x.rolling_resistance_coefficient > 0 ? x.rolling_resistance_coefficient : v.rolling_resistance_coefficient;
+    p->road.rolling_resistance_coefficient = rolling_resistance(v, base.options.model, p->road.mass_kg, file_crr);
+    if (x.cda_m2 > 0) {
+        p->road.cda_m2 = x.cda_m2;
+        // The declaration crosswind table is built from CdA (vehicle_json.cpp does the same).
+        if (v.crosswind_model == "vecto_declaration")
+            p->road.crosswind = std::make_shared<const Curve1D>(vecto_crosswind_factor(v.category, x.cda_m2));
+    }
+    if (x.final_drive_ratio > 0) {
+        p->final_drive_gear = std::make_shared<const GearStage>(with_ratio(v.final_drive, x.final_drive_ratio));
+        p->final_drive = make_stage(*p->final_drive_gear, base.options.model.loss_maps, "final_drive.loss_map");
+    }
+    return p;
+}
+
+Vehicle apply_variant(const Vehicle& vehicle, const Variant& x) {
+    check_variant(x);
+    Vehicle v = vehicle;
+    apply_loading(v, {x.payload_fraction, x.passengers});
+    if (x.cda_m2 > 0) {
+        v.cda_m2 = x.cda_m2;
+        if (v.crosswind_model == "vecto_declaration") v.crosswind_factor = vecto_crosswind_factor(v.category, v.cda_m2);
+    }
+    if (x.rolling_resistance_coefficient > 0) v.rolling_resistance_coefficient = x.rolling_resistance_coefficient;
+    if (x.final_drive_ratio > 0) v.final_drive = with_ratio(v.final_drive, x.final_drive_ratio);
+    return v;
+}
+
+std::vector<Result> simulate_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
+                                  const std::vector<Variant>& variants, unsigned threads, bool record_steps) {
+    const std::size_t nc = cycles.size(), nv = variants.size();
+    if (nc == 0) throw InputError("cycles", "no cycle given");
+    if (nc > 1 && nv > 1 && nc != nv)
+        throw InputError("variants", "give one cycle, one variant, or as many variants as cycles (" + std::to_string(nc) +
+                                         " cycles, " + std::to_string(nv) + " variants)");
+    for (const Variant& x : variants) check_variant(x);
+    const std::size_t runs = std::max(nc, nv);
+    std::vector<Result> results(runs);
+    if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+    threads = static_cast<unsigned>(std::min<std::size_t>(threads, runs));
+
+    std::atomic<std::size_t> next{0};
+    std::exception_ptr error;
+    std::size_t error_at = runs;
+    std::mutex error_mutex;
+    auto work = [&] {
+        for (std::size_t i; (i = next.fetch_add(1)) < runs;) {
+            try {
+                const Cycle& c = *cycles[nc == 1 ? 0 : i];
+                if (nv == 0) {
+                    results[i] = simulate(prepared, c, record_steps);
+                } else {
+                    const auto variant = prepare(prepared, variants[nv == 1 ? 0 : i]);
+                    results[i] = simulate(*variant, c, record_steps);
+                }
+            } catch (...) {
+                std::lock_guard<std::mutex> lock(error_mutex);
+                if (i < error_at) error_at = i, error = std::current_exception();  // the first in input order
+            }
+        }
+    };
+    if (threads <= 1) {
+        work();
+    } else {
+        std::vector<std::thread> pool;
+        for (unsigned t = 0; t < threads; ++t) pool.emplace_back(work);
+        for (auto& t : pool) t.join();
+    }
+    if (error) std::rethrow_exception(error);
+    return results;
+}
+
+}  // namespace hes

@@ -1,0 +1,230 @@
+// The simulation loop: per step the driver's target speed, the shift strategy's gear (which
+// solves the powertrain, powertrain/step.hpp), fuel with the WHTC correction and the CO2 basis,
+// the engine history, the energy ledger by phase, and the step table. A template over the shift
+// strategy and the driver, instantiated once per combination (no virtual call per step).
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+
+#include "control/driver.hpp"
+#include "control/shift_strategy.hpp"
+#include "hes/error.hpp"
+#include "hes/prepared.hpp"
+#include "hes/simulator.hpp"
+#include "hes/units.hpp"
+#include "powertrain/step.hpp"
+
+namespace hes {
+
+namespace {
+
+double whtc_factor(const Engine& e, const Options& o, std::string phase) {
+    // Phase names match whatever their case ("Urban", "urban").
+    std::transform(phase.begin(), phase.end(), phase.begin(), [](unsigned char c) { return std::tolower(c); });
+    const bool by_phase = o.model.whtc == WhtcWeighting::ByPhase;
+    if (by_phase && phase == "urban") return e.whtc_urban;
+    if (by_phase && phase == "rural") return e.whtc_rural;
+    if (by_phase && phase == "motorway") return e.whtc_motorway;
+    return o.whtc_weight_urban * e.whtc_urban + o.whtc_weight_rural * e.whtc_rural + o.whtc_weight_motorway * e.whtc_motorway;
+}
+
+void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance_m, double deficit_mps,
+                double fuel_map_kg, double fuel_kg, double co2_kg, bool shifted) {
+    constexpr double kJtoKwh = kJouleToKwh;
+    s.steps += 1;
+    s.duration_s += dt;
+    s.distance_km += distance_m * 1e-3;
+    s.fuel_map_g += fuel_map_kg * 1e3;
+    s.fuel_g += fuel_kg * 1e3;
+    s.co2_g += co2_kg * 1e3;
+    for (int t = 0; t < kEnergyTermCount; ++t) s.energy_kwh[t] += op.p[t] * dt * kJtoKwh;
+    s.engine_kwh += op.p_engine * dt * kJtoKwh;
+    (op.p_engine > 0 ? s.engine_positive_kwh : s.engine_negative_kwh) += op.p_engine * dt * kJtoKwh;
+    if (deficit_mps > kSpeedTolerance) {
+        s.reduced_speed_steps += 1;
+        s.reduced_speed_time_s += dt;
+        s.reduced_speed_distance_km += distance_m * 1e-3;
+        s.max_speed_deficit_kmh = std::max(s.max_speed_deficit_kmh, deficit_mps * 3.6);
+    }
+    if (shifted) s.gear_shifts += 1;
+}
+
+void merge(Summary& into, const Summary& s) {
+    into.steps += s.steps;
+    into.duration_s += s.duration_s;
+    into.distance_km += s.distance_km;
+    into.fuel_map_g += s.fuel_map_g;
+    into.fuel_g += s.fuel_g;
+    into.co2_g += s.co2_g;
+    for (int t = 0; t < kEnergyTermCount; ++t) into.energy_kwh[t] += s.energy_kwh[t];
+    into.engine_kwh += s.engine_kwh;
+    into.engine_positive_kwh += s.engine_positive_kwh;
+    into.engine_negative_kwh += s.engine_negative_kwh;
+    into.reduced_speed_steps += s.reduced_speed_steps;
+    into.reduced_speed_time_s += s.reduced_speed_time_s;
+    into.reduced_speed_distance_km += s.reduced_speed_distance_km;
+    into.max_speed_deficit_kmh = std::max(into.max_speed_deficit_kmh, s.max_speed_deficit_kmh);
+    into.gear_shifts += s.gear_shifts;
+}
+
+void check_cycle(const Cycle& c) {
+    if (c.samples() < 2) throw InputError("cycle", "needs at least 2 samples");
+    if (c.speed_mps.size() != c.samples() || c.grade.size() != c.samples() || c.phase.size() != c.samples())
+        throw InputError("cycle", "columns differ in length");
+}
+
+// One row of the step table, from HES_STEP_COLUMNS_* (hes/fields.hpp).
+inline void record_step(double* row, double t1, double dt, double distance_m, double target, double v0, double v1,
+                        double grade, int phase, const OperatingPoint& op, double fuel_map_rate, double fuel_rate,
+                        double co2_rate, double deficit) {
+#define HES_RECORD(id, name, kind, value) row[id] = value;
+    HES_STEP_COLUMNS_HEAD(HES_RECORD)
+    for (int t = 0; t < kEnergyTermCount; ++t) row[kPowerFirst + t] = op.p[t] * 1e-3;
+    HES_STEP_COLUMNS_TAIL(HES_RECORD)
+#undef HES_RECORD
+}
+
+template <class Shift, class Driver>
+void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driver& driver, bool record_steps, Result& res) {
+    const Vehicle& vehicle = *pv.vehicle;
+    const Options& options = pv.options;
+    const std::size_t n = cycle.steps();
+
+    // Per-phase accumulators and WHTC factors, resolved once, not per step.
+    std::vector<double> phase_factor(cycle.phase_names.size());
+    res.phases.resize(cycle.phase_names.size());
+    for (std::size_t p = 0; p < cycle.phase_names.size(); ++p) {
+        res.phases[p].phase = cycle.phase_names[p];
+        phase_factor[p] = whtc_factor(vehicle.engine, options, cycle.phase_names[p]);
+    }
+    const double default_factor = whtc_factor(vehicle.engine, options, "");
+
+    RunState state;
+    Powertrain powertrain(pv, state);
+    const Engine& eng = vehicle.engine;
+    // CO2 per kg of fuel and whether it counts fuel before (VECTO 3.0.1) or after the WHTC correction.
+    const bool co2_from_map = options.model.co2 == Co2Basis::Vecto301;
+    const double co2_per_fuel = options.model.co2 == Co2Basis::Paper ? eng.co2_per_fuel : kCo2PerFuelVecto;
+    double v = cycle.speed_mps[0];
+    double distance_m = 0;
+    EngineHistory history;
+    history.speed = eng.idle_speed;
+    double* row = record_steps ? res.steps.data() : nullptr;
+
+    for (std::size_t k = 0; k < n; ++k) {
+        const double t0 = cycle.time_s[k], dt = cycle.time_s[k + 1] - t0;
+        const Slope grade(cycle.grade[k]);
+        const StepInput in{k, t0, v, dt, &grade};
+        const double target = driver.target(in);
+        double v1 = target;
+        OperatingPoint op;
+        bool shifted = false;
+        powertrain.begin_step(dt, history);
+        if (v <= 0 && v1 <= 0) {
+            op = powertrain.standstill();
+            shift.at_rest();
+        } else {
+            shifted = shift.step(powertrain, driver, in, v1, op);
+        }
+        const double step_distance = 0.5 * (v + v1) * dt;
+        distance_m += step_distance;
+        const int phase = cycle.phase[k];
+        const double cf = phase >= 0 ? phase_factor[phase] : default_factor;
+        const double fuel_map_rate = powertrain.fuel_rate(op);
+        const double fuel_rate = fuel_map_rate * cf;
+        const double co2_rate = (co2_from_map ? fuel_map_rate : fuel_rate) * co2_per_fuel;
+        const bool in_neutral = op.gear == 0 && v + v1 > 0;
+        if (in_neutral && history.neutral_elapsed_s == 0) history.power_before_neutral = history.power;
+        history.neutral_elapsed_s = in_neutral ? history.neutral_elapsed_s + dt : 0.0;
+        history.speed = op.engine_speed;
+        history.power = op.p_engine;
+        const double deficit = target - v1;
+        // Into the step's phase only; the whole-cycle summary is the sum of the phases (below).
+        accumulate(phase >= 0 ? res.phases[phase] : res.total, op, dt, step_distance, deficit, fuel_map_rate * dt,
+                   fuel_rate * dt, co2_rate * dt, shifted);
+        if (row) {
+            record_step(row, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase, op, fuel_map_rate,
+                        fuel_rate, co2_rate, deficit);
+            row += kStepColumnCount;
+        }
+        v = v1;
+    }
+    auto finish = [](Summary& s) {
+        s.mean_speed_kmh = s.duration_s > 0 ? s.distance_km / (s.duration_s / 3600.0) : 0.0;
+    };
+    for (const auto& p : res.phases) merge(res.total, p);
+    finish(res.total);
+    res.total.fuel_map_outside_steps = state.fuel_map_outside_steps;
+    res.total.full_load_exceeded_steps = shift.full_load_exceeded_steps();
+    for (auto& p : res.phases) finish(p);
+}
+
+}  // namespace
+
+double Summary::ledger_residual_kwh() const {
+    double sum = 0;
+    for (double e : energy_kwh) sum += e;
+    return engine_kwh - sum;
+}
+
+Result simulate(const PreparedVehicle& pv, const Cycle& cycle, bool record_steps) {
+    check_cycle(cycle);
+    Result res;
+    res.options = pv.options;
+    res.options.record_steps = record_steps;
+    res.payload_kg = pv.payload_kg;
+    res.mass_kg = pv.road.mass_kg;
+    res.fuel = pv.vehicle->engine.fuel;
+    res.rolling_resistance_coefficient = pv.road.rolling_resistance_coefficient;
+    res.engine_inertia_kgm2 = pv.engine.inertia_kgm2;
+    if (record_steps) res.steps.resize(static_cast<Eigen::Index>(cycle.steps()), kStepColumnCount);
+    TraceFollower driver(cycle);
+    if (pv.options.model.impose_gears && !cycle.gear.empty()) {
+        ImposedGears shift(pv, cycle);
+        run_cycle(pv, cycle, shift, driver, record_steps, res);
+    } else {
+        HesShiftRules shift(pv);
+        run_cycle(pv, cycle, shift, driver, record_steps, res);
+    }
+    return res;
+}
+
+Result simulate(const Vehicle& vehicle, const Cycle& cycle, const Options& options) {
+    check_cycle(cycle);
+    return simulate(*prepare(vehicle, options), cycle, options.record_steps);
+}
+
+const char* energy_term_name(int term) {
+#define HES_NAME(id, name) name,
+    static const char* names[kEnergyTermCount] = {HES_ENERGY_TERMS(HES_NAME)};
+#undef HES_NAME
+    return term >= 0 && term < kEnergyTermCount ? names[term] : "?";
+}
+
+const char* step_column_name(int c) {
+    static const std::vector<std::string> names = [] {
+        std::vector<std::string> v;
+#define HES_COLUMN_NAME(id, name, kind, value) v.emplace_back(name);
+        HES_STEP_COLUMNS_HEAD(HES_COLUMN_NAME)
+        for (int t = 0; t < kEnergyTermCount; ++t) v.emplace_back(std::string(energy_term_name(t)) + "_kw");
+        HES_STEP_COLUMNS_TAIL(HES_COLUMN_NAME)
+#undef HES_COLUMN_NAME
+        return v;
+    }();
+    return c >= 0 && c < kStepColumnCount ? names[c].c_str() : "?";
+}
+
+ColumnKind step_column_kind(int c) {
+    static const std::vector<ColumnKind> kinds = [] {
+        std::vector<ColumnKind> v;
+#define HES_COLUMN_KIND(id, name, kind, value) v.push_back(ColumnKind::kind);
+        HES_STEP_COLUMNS_HEAD(HES_COLUMN_KIND)
+        for (int t = 0; t < kEnergyTermCount; ++t) v.push_back(ColumnKind::Real);
+        HES_STEP_COLUMNS_TAIL(HES_COLUMN_KIND)
+#undef HES_COLUMN_KIND
+        return v;
+    }();
+    return c >= 0 && c < kStepColumnCount ? kinds[c] : ColumnKind::Real;
+}
+
+}  // namespace hes

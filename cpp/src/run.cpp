@@ -127,7 +127,7 @@ std::string summary_json(const RunOutput& out) {
                     {"crosswind_correction", v.crosswind_model},
                     {"rolling_resistance_coefficient", r.rolling_resistance_coefficient},
                     {"engine_inertia_kgm2", r.engine_inertia_kgm2},
-                    {"rated_speed_rpm", v.engine.rated_speed * 30.0 / kPi},
+                    {"rated_speed_rpm", v.engine.rated_speed * kRadpsToRpm},
                     {"max_power_kw", v.engine.max_power_w * 1e-3},
                     {"gears", v.gearbox.gears.size()},
                     {"retarder", to_string(v.retarder.position)}};

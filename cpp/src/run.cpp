@@ -87,6 +87,41 @@ RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecor
     return out;
 }
 
+RunOutput run_prepared(const PreparedVehicle& prepared, const Cycle& cycle, std::vector<InputRecord> inputs,
+                       const Variant& variant, bool record_steps) {
+    RunOutput out;
+    const bool changed = variant.payload_fraction >= 0 || variant.passengers >= 0 || variant.cda_m2 > 0 ||
+                         variant.rolling_resistance_coefficient > 0 || variant.final_drive_ratio > 0;
+    if (changed) {
+        out.vehicle = apply_variant(*prepared.vehicle, variant);
+        out.result = simulate(*prepare(prepared, variant), cycle, record_steps);
+    } else {
+        out.vehicle = *prepared.vehicle;
+        out.result = simulate(prepared, cycle, record_steps);
+    }
+    out.phase_names = cycle.phase_names;
+    out.inputs = std::move(inputs);
+    return out;
+}
+
+std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
+                                        const std::vector<InputRecord>& cycle_inputs, const InputRecord& vehicle_input,
+                                        const std::vector<Variant>& variants, unsigned threads, bool record_steps) {
+    std::vector<Result> results = simulate_many(prepared, cycles, variants, threads, record_steps);
+    std::vector<std::string> out(results.size());
+    RunOutput o;
+    o.vehicle = *prepared.vehicle;
+    for (std::size_t i = 0; i < results.size(); ++i) {
+        const std::size_t c = cycles.size() == 1 ? 0 : i;
+        if (!variants.empty()) o.vehicle = apply_variant(*prepared.vehicle, variants[variants.size() == 1 ? 0 : i]);
+        o.result = std::move(results[i]);
+        o.phase_names = cycles[c]->phase_names;
+        o.inputs = {vehicle_input, cycle_inputs[c]};
+        out[i] = summary_json(o);
+    }
+    return out;
+}
+
 RunOutput run(const RunRequest& rq) {
     std::vector<InputRecord> inputs;
     const std::string vehicle_text = rq.vehicle_path.empty() ? default_vehicle_json() : read_input_file(rq.vehicle_path, "vehicle");

@@ -11,3 +11,6 @@ from .api import Result, default_cycle_text, default_vehicle_text, load_cycle, l
 __version__ = version()
 __all__ = ["InputError", "Result", "simulate", "load_vehicle", "load_cycle", "default_vehicle_text",
            "default_cycle_text", "__version__"]
+from .api import PreparedVehicle, prepare  # noqa: E402  (batch entry: one prepared vehicle, many runs)
+
+__all__ += ["prepare", "PreparedVehicle"]

@@ -12,7 +12,8 @@ import pandas as pd
 
 from . import _core
 
-_INT_COLUMNS = ("gear", "clutch_state", "speed_reduced")
+# Column dtypes from the C++ step-column table (hes/fields.hpp): "float", "int" or "phase".
+_COLUMN_KINDS = dict(zip(_core.STEP_COLUMNS, _core.STEP_COLUMN_KINDS))
 
 
 def default_vehicle_text() -> str:
@@ -121,9 +122,10 @@ def _result(output) -> Result:
         columns = {}
         for i, name in enumerate(output.step_columns):
             column = array[:, i]
-            if name in _INT_COLUMNS:
+            kind = _COLUMN_KINDS[name]
+            if kind == "int":
                 column = column.astype(np.int64)
-            elif name == "phase":
+            elif kind == "phase":
                 codes = column.astype(np.int64)
                 column = pd.Categorical.from_codes(codes, categories=names) if names else pd.Categorical([None] * len(codes))
             columns[name] = column
@@ -157,3 +159,81 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
                               -1 if passengers is None else int(passengers), bool(record_steps),
                               tuple(float(w) for w in weights), str(model), overrides)
     return _result(output)
+
+
+def _check_loading(payload_fraction, passengers) -> None:
+    if payload_fraction is not None and not 0 <= payload_fraction <= 1:
+        _core.raise_input_error("payload_fraction", f"must lie in [0, 1], got {payload_fraction}")
+    if passengers is not None and (int(passengers) != passengers or passengers < 0):
+        _core.raise_input_error("passengers", f"must be a whole number >= 0, got {passengers}")
+
+
+def _overrides(model_options) -> list[tuple[str, str]]:
+    return [(str(k), str(v).lower() if isinstance(v, bool) else str(v)) for k, v in (model_options or {}).items()]
+
+
+def _weights(whtc_weights) -> tuple[float, float, float]:
+    weights = tuple(whtc_weights) if whtc_weights is not None else (1 / 3, 1 / 3, 1 / 3)
+    if len(weights) != 3:
+        _core.raise_input_error("whtc_weights", "needs three weights: urban, rural, motorway")
+    return tuple(float(w) for w in weights)
+
+
+class PreparedVehicle:
+    """A vehicle prepared once for many runs (hes.prepare): its maps inverted and triangulated, its
+    options resolved. Immutable; .simulate and .simulate_many may run from any number of threads.
+
+    A variant is a dict of any of payload_fraction, passengers, cda_m2,
+    rolling_resistance_coefficient, final_drive_ratio; each equals the same change made in the
+    vehicle file.
+    """
+
+    def __init__(self, prepared, vehicle_record):
+        self._prepared = prepared
+        self._vehicle_record = vehicle_record
+
+    @property
+    def vehicle(self) -> _core.Vehicle:
+        return self._prepared.vehicle
+
+    @property
+    def model_options(self) -> dict:
+        return dict(self._prepared.options)
+
+    def simulate(self, cycle: Any = None, *, payload_fraction: float | None = None, passengers: int | None = None,
+                 record_steps: bool = True, **variant) -> Result:
+        """One run over `cycle` (default: the demonstration cycle), with an optional variant."""
+        _check_loading(payload_fraction, passengers)
+        c, c_record = load_cycle(cycle)
+        variant = dict(variant, payload_fraction=payload_fraction, passengers=passengers)
+        return _result(self._prepared.run(c, c_record, variant, bool(record_steps)))
+
+    def simulate_many(self, cycles_or_cycle: Any = None, variants: list[Mapping[str, Any]] | None = None, *,
+                      threads: int = 0, record_steps: bool = False) -> list[dict]:
+        """Many runs on a C++ thread pool (threads=0: every core), with the GIL released.
+
+        cycles_or_cycle: one cycle (path, DataFrame, dict or None) or a list of them. variants: None or
+        a list of variant dicts. One cycle with n variants gives n runs; n cycles with no variant or
+        one variant give n runs; n cycles with n variants pair them. Returns one summary document
+        per run (the dict form of summary.json), in input order; results are bit-identical to
+        serial runs.
+        """
+        items = cycles_or_cycle if isinstance(cycles_or_cycle, (list, tuple)) else [cycles_or_cycle]
+        loaded = [load_cycle(c) for c in items]
+        if not loaded:
+            _core.raise_input_error("cycles", "no cycle given")
+        variants = [] if variants is None else list(variants)
+        for i, v in enumerate(variants):
+            if not isinstance(v, Mapping):
+                _core.raise_input_error(f"variants[{i}]", f"must be a dict, got {type(v).__name__}")
+        texts = self._prepared.summaries_many([c for c, _ in loaded], [r for _, r in loaded], [dict(v) for v in variants],
+                                              int(threads), bool(record_steps))
+        return [json.loads(t) for t in texts]
+
+
+def prepare(vehicle: Any = None, *, model: str = "paper", model_options: Mapping[str, Any] | None = None,
+            whtc_weights: tuple[float, float, float] | None = None) -> PreparedVehicle:
+    """Prepares `vehicle` (None: the embedded truck; a path, JSON string or dict) once for many runs."""
+    v, v_record = load_vehicle(vehicle)
+    return PreparedVehicle(_core.prepare(v, v_record, _weights(whtc_weights), str(model), _overrides(model_options)),
+                           v_record)

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "hes/prepared.hpp"
 #include "hes/simulator.hpp"
 
 namespace hes {
@@ -44,6 +45,16 @@ RunOutput run(const RunRequest& request);
 // Simulates inputs already loaded; `inputs` records where they came from.
 RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecord> inputs,
                      const LoadingOverride& loading, const Options& options);
+
+// One run of a prepared vehicle (hes/prepared.hpp) with a variant; the output's vehicle is the
+// vehicle with the variant applied (what a vehicle file with that change would hold).
+RunOutput run_prepared(const PreparedVehicle& prepared, const Cycle& cycle, std::vector<InputRecord> inputs,
+                       const Variant& variant, bool record_steps);
+// Many runs (simulate_many's pairing of cycles and variants, on `threads` threads): the summary
+// document (summary.json text) of each, in input order. cycle_inputs[i] records cycles[i].
+std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
+                                        const std::vector<InputRecord>& cycle_inputs, const InputRecord& vehicle_input,
+                                        const std::vector<Variant>& variants, unsigned threads, bool record_steps);
 
 // Result files: summary JSON (text) and the per-step CSV.
 std::string summary_json(const RunOutput& out);

@@ -1,0 +1,70 @@
+// Inputs: the vehicle (validated in C++), the cycle from CSV text or numpy columns, the embedded
+// defaults and the digest used to record them.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include "hes/error.hpp"
+#include "hes/units.hpp"
+#include "register.hpp"
+
+namespace hes_python {
+
+namespace {
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+std::vector<double> to_vector(const DoubleArray& a) {
+    if (a.ndim() != 1) throw hes::InputError("cycle", "columns must be one-dimensional");
+    return std::vector<double>(a.data(), a.data() + a.size());
+}
+}  // namespace
+
+void register_inputs(py::module_& m) {
+    m.def("version", &hes::version);
+    m.def("sha256_hex", [](py::bytes b) { return hes::sha256_hex(std::string(b)); });
+    m.def("default_vehicle_json", [] { return py::bytes(hes::default_vehicle_json()); });
+    m.def("default_cycle_csv", [] { return py::bytes(hes::default_cycle_csv()); });
+    m.def("default_vehicle_name", &hes::default_vehicle_name);
+    m.def("default_cycle_name", &hes::default_cycle_name);
+
+    py::class_<hes::Vehicle>(m, "Vehicle")
+        .def_readonly("name", &hes::Vehicle::name)
+        .def_property_readonly("category", [](const hes::Vehicle& v) { return hes::to_string(v.category); })
+        .def_property_readonly("bus_service", [](const hes::Vehicle& v) { return hes::to_string(v.bus_service); })
+        .def_property_readonly("fuel", [](const hes::Vehicle& v) { return hes::to_string(v.engine.fuel); })
+        .def_readonly("curb_mass_kg", &hes::Vehicle::curb_mass_kg)
+        .def_readonly("max_payload_kg", &hes::Vehicle::max_payload_kg)
+        .def_readonly("payload_fraction", &hes::Vehicle::payload_fraction)
+        .def_readonly("passengers", &hes::Vehicle::passengers)
+        .def_readonly("frontal_area_m2", &hes::Vehicle::frontal_area_m2)
+        .def_readonly("cda_m2", &hes::Vehicle::cda_m2)
+        .def_readonly("rolling_resistance_coefficient", &hes::Vehicle::rolling_resistance_coefficient)
+        .def_readonly("wheels_inertia_kgm2", &hes::Vehicle::wheels_inertia_kgm2)
+        .def_readonly("mass_kg", &hes::Vehicle::mass_kg)
+        .def_readonly("payload_kg", &hes::Vehicle::payload_kg)
+        .def_readonly("wheel_radius_m", &hes::Vehicle::wheel_radius_m)
+        .def_property_readonly("rated_speed_rpm", [](const hes::Vehicle& v) { return v.engine.rated_speed * hes::kRadpsToRpm; })
+        .def_property_readonly("max_power_kw", [](const hes::Vehicle& v) { return v.engine.max_power_w * 1e-3; })
+        .def_property_readonly("gears", [](const hes::Vehicle& v) { return v.gearbox.gears.size(); })
+        .def_property_readonly("final_drive_ratio", [](const hes::Vehicle& v) { return v.final_drive.ratio(); })
+        .def_property_readonly("shift_thresholds", [](const hes::Vehicle& v) {
+            std::vector<std::pair<double, double>> t;
+            for (const auto& s : v.gearbox.shift) t.emplace_back(s.upshift_threshold, s.downshift_threshold);
+            return t;
+        });
+    py::class_<hes::Cycle>(m, "Cycle")
+        .def_property_readonly("steps", &hes::Cycle::steps)
+        .def_readonly("phase_names", &hes::Cycle::phase_names);
+
+    m.def("load_vehicle_json", &hes::load_vehicle_json, py::arg("text"));
+    m.def("parse_cycle_csv", &hes::parse_cycle_csv, py::arg("text"), py::arg("source") = "cycle");
+    m.def(
+        "build_cycle",
+        [](const DoubleArray& t, const DoubleArray& v, const DoubleArray& grade, const DoubleArray& altitude,
+           std::vector<std::string> phase, const std::string& source, const DoubleArray& gear) {
+            hes::CycleColumns c{to_vector(t), to_vector(v), to_vector(grade), to_vector(altitude), std::move(phase), to_vector(gear)};
+            return hes::build_cycle(c, source);
+        },
+        py::arg("time_s"), py::arg("speed_kmh"), py::arg("grade_percent"), py::arg("altitude_m"), py::arg("phase"),
+        py::arg("source") = "cycle", py::arg("gear") = DoubleArray(0));
+}
+
+}  // namespace hes_python

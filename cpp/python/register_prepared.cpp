@@ -1,0 +1,109 @@
+// Prepared vehicles: hes.prepare(...) builds one (tables derived once), .simulate(...) runs it
+// with a variant, .simulate_many(...) runs many on a C++ thread pool with the GIL released.
+#include <cmath>
+#include <memory>
+
+#include <pybind11/stl.h>
+
+#include "hes/error.hpp"
+#include "hes/prepared.hpp"
+#include "register.hpp"
+
+namespace hes_python {
+
+namespace {
+
+struct Prepared {
+    std::shared_ptr<const hes::PreparedVehicle> prepared;
+    hes::InputRecord vehicle_input;
+};
+
+double number(const py::handle& value, const std::string& field) {
+    if (!py::isinstance<py::int_>(value) && !py::isinstance<py::float_>(value)) throw hes::InputError(field, "must be a number");
+    const double v = value.cast<double>();
+    if (!std::isfinite(v)) throw hes::InputError(field, "must be finite");
+    return v;
+}
+
+// A variant from a dict of any of payload_fraction, passengers, cda_m2,
+// rolling_resistance_coefficient, final_drive_ratio (None: keep).
+hes::Variant variant_from(const py::dict& d, const std::string& where) {
+    hes::Variant x;
+    for (const auto& item : d) {
+        const std::string key = py::str(item.first);
+        const std::string field = where.empty() ? key : where + "." + key;
+        if (item.second.is_none()) continue;
+        if (key == "payload_fraction") {
+            x.payload_fraction = number(item.second, field);
+            if (!(x.payload_fraction >= 0 && x.payload_fraction <= 1)) throw hes::InputError(field, "must lie in [0, 1]");
+        } else if (key == "passengers") {
+            const double p = number(item.second, field);
+            if (p != std::floor(p) || p < 0 || p > 1000) throw hes::InputError(field, "must be a whole number in [0, 1000]");
+            x.passengers = static_cast<int>(p);
+        } else if (key == "cda_m2") {
+            x.cda_m2 = number(item.second, field);
+            if (!(x.cda_m2 >= 0.1 && x.cda_m2 <= 30)) throw hes::InputError(field, "must lie in [0.1, 30]");
+        } else if (key == "rolling_resistance_coefficient") {
+            x.rolling_resistance_coefficient = number(item.second, field);
+            if (!(x.rolling_resistance_coefficient >= 1e-4 && x.rolling_resistance_coefficient <= 0.1))
+                throw hes::InputError(field, "must lie in [0.0001, 0.1]");
+        } else if (key == "final_drive_ratio") {
+            x.final_drive_ratio = number(item.second, field);
+            if (!(x.final_drive_ratio > 0)) throw hes::InputError(field, "must be positive");
+        } else {
+            throw hes::InputError(field, "unknown variant field (payload_fraction, passengers, cda_m2, "
+                                         "rolling_resistance_coefficient, final_drive_ratio)");
+        }
+    }
+    return x;
+}
+
+}  // namespace
+
+void register_prepared(py::module_& m) {
+    py::class_<Prepared>(m, "PreparedVehicle")
+        .def_property_readonly("vehicle", [](const Prepared& p) { return *p.prepared->vehicle; })
+        .def_property_readonly("options", [](const Prepared& p) { return hes::describe(p.prepared->options.model); })
+        .def(
+            "run",
+            [](const Prepared& p, const hes::Cycle& cycle, const InputTuple& cycle_input, const py::dict& variant,
+               bool record_steps) {
+                const hes::Variant x = variant_from(variant, "");
+                std::vector<hes::InputRecord> inputs{p.vehicle_input, record(cycle_input)};
+                py::gil_scoped_release release;
+                return hes::run_prepared(*p.prepared, cycle, std::move(inputs), x, record_steps);
+            },
+            py::arg("cycle"), py::arg("cycle_input"), py::arg("variant") = py::dict(), py::arg("record_steps") = true)
+        .def(
+            "summaries_many",
+            [](const Prepared& p, const std::vector<const hes::Cycle*>& cycles, const std::vector<InputTuple>& cycle_inputs,
+               const py::list& variants, unsigned threads, bool record_steps) {
+                if (cycles.size() != cycle_inputs.size()) throw hes::InputError("cycles", "one input record per cycle");
+                std::vector<hes::Variant> xs;
+                for (std::size_t i = 0; i < variants.size(); ++i)
+                    xs.push_back(variant_from(variants[i].cast<py::dict>(), "variants[" + std::to_string(i) + "]"));
+                std::vector<hes::InputRecord> records;
+                for (const auto& t : cycle_inputs) records.push_back(record(t));
+                std::vector<std::string> out;
+                {
+                    py::gil_scoped_release release;
+                    out = hes::summaries_many(*p.prepared, cycles, records, p.vehicle_input, xs, threads, record_steps);
+                }
+                return out;
+            },
+            py::arg("cycles"), py::arg("cycle_inputs"), py::arg("variants"), py::arg("threads") = 0,
+            py::arg("record_steps") = false);
+
+    m.def(
+        "prepare",
+        [](const hes::Vehicle& vehicle, const InputTuple& vehicle_input, std::tuple<double, double, double> whtc,
+           const std::string& model, const ModelOverrides& model_options) {
+            const hes::Options o = make_options(true, whtc, model, model_options);
+            py::gil_scoped_release release;
+            return Prepared{hes::prepare(vehicle, o), record(vehicle_input)};
+        },
+        py::arg("vehicle"), py::arg("vehicle_input"), py::arg("whtc_weights") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3),
+        py::arg("model") = "paper", py::arg("model_options") = ModelOverrides{});
+}
+
+}  // namespace hes_python

@@ -1,0 +1,56 @@
+// One run from loaded inputs or files, and its output (summary JSON, step table, files).
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include "hes/error.hpp"
+#include "register.hpp"
+
+namespace hes_python {
+
+void register_run(py::module_& m) {
+    py::class_<hes::RunOutput>(m, "RunOutput")
+        .def("summary_json", &hes::summary_json)
+        .def("summary_text", &hes::summary_text)
+        .def("steps_csv", &hes::steps_csv)
+        .def("write", [](const hes::RunOutput& o, const std::string& dir) { hes::write_outputs(dir, o); })
+        .def_property_readonly("steps", [](const hes::RunOutput& o) { return o.result.steps; })
+        .def_readonly("phase_names", &hes::RunOutput::phase_names)
+        .def_property_readonly("step_columns", [](const hes::RunOutput&) { return py::module_::import("hes._core").attr("STEP_COLUMNS"); });
+
+    m.def(
+        "run_loaded",
+        [](const hes::Vehicle& vehicle, const hes::Cycle& cycle, const std::vector<InputTuple>& inputs, double payload_fraction,
+           int passengers, bool record_steps, std::tuple<double, double, double> whtc, const std::string& model,
+           const ModelOverrides& model_options) {
+            std::vector<hes::InputRecord> records;
+            for (const auto& t : inputs) records.push_back(record(t));
+            const hes::Options o = make_options(record_steps, whtc, model, model_options);
+            py::gil_scoped_release release;  // the simulation touches no Python object
+            return hes::run_loaded(vehicle, cycle, std::move(records), {payload_fraction, passengers}, o);
+        },
+        py::arg("vehicle"), py::arg("cycle"), py::arg("inputs"), py::arg("payload_fraction") = -1.0,
+        py::arg("passengers") = -1, py::arg("record_steps") = true,
+        py::arg("whtc_weights") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3), py::arg("model") = "paper",
+        py::arg("model_options") = ModelOverrides{});
+    m.def(
+        "run_files",
+        [](const std::string& vehicle_path, const std::string& cycle_path, double payload_fraction, int passengers,
+           bool record_steps, const std::string& model, const ModelOverrides& model_options, const std::vector<double>& whtc) {
+            hes::RunRequest rq;
+            rq.vehicle_path = vehicle_path;
+            rq.cycle_path = cycle_path;
+            rq.loading = {payload_fraction, passengers};
+            rq.options.record_steps = record_steps;
+            hes::set_model(rq.options, model, model_options);
+            if (whtc.size() == 3) hes::set_whtc_weights(rq.options, whtc[0], whtc[1], whtc[2]);
+            else if (!whtc.empty()) throw hes::InputError("whtc_weights", "needs three weights: urban rural motorway");
+            py::gil_scoped_release release;
+            return hes::run(rq);
+        },
+        py::arg("vehicle_path") = "", py::arg("cycle_path") = "", py::arg("payload_fraction") = -1.0,
+        py::arg("passengers") = -1, py::arg("record_steps") = true, py::arg("model") = "paper",
+        py::arg("model_options") = ModelOverrides{}, py::arg("whtc_weights") = std::vector<double>{});
+}
+
+}  // namespace hes_python

@@ -42,11 +42,25 @@ def cpp_single_run_s() -> float | None:
     return json.loads(out)["median_s_summary_only"]
 
 
-def python_breakdown(repeats: int = 300) -> dict:
-    """Median cost of each part of one batch run on one thread (seconds)."""
+def _prepared_inputs():
     vehicle, v_record = hes.load_vehicle(None)
     cycle, c_record = hes.load_cycle(None)
-    records = [v_record, c_record]
+    prepared = _core.prepare(vehicle, v_record, (1 / 3, 1 / 3, 1 / 3), "paper", [])
+    return prepared, cycle, c_record
+
+
+def core_throughput(runs: int, threads: int) -> float:
+    """Runs per second of the core's own simulate_many (C++ thread pool, summary JSON text out,
+    nothing parsed), at the machine's load of the moment: the ceiling of any batch."""
+    prepared, cycle, record = _prepared_inputs()
+    t = time.perf_counter()
+    prepared.summaries_many([cycle] * runs, [record] * runs, [], threads, False)
+    return runs / (time.perf_counter() - t)
+
+
+def python_breakdown(repeats: int = 300) -> dict:
+    """Median cost of each part of one batch run on one thread (seconds)."""
+    prepared, cycle, record = _prepared_inputs()
 
     def median(fn):
         for _ in range(10):
@@ -58,11 +72,11 @@ def python_breakdown(repeats: int = 300) -> dict:
             times.append(time.perf_counter() - t)
         return statistics.median(times)
 
-    output = _core.run_loaded(vehicle, cycle, records, record_steps=False)
+    output = prepared.run(cycle, record, {}, False)
     text = output.summary_json()
     document = batch_runs._loads(text)
     return {
-        "core call (run_loaded, summary only)": median(lambda: _core.run_loaded(vehicle, cycle, records, record_steps=False)),
+        "core run (prepared vehicle, summary only)": median(lambda: prepared.run(cycle, record, {}, False)),
         "summary document to JSON text (C++ summary_json)": median(output.summary_json),
         f"JSON text to dict ({batch_runs._loads.__module__}.loads)": median(lambda: batch_runs._loads(text)),
         "flatten to columns": median(lambda: batch_runs.flatten_document(document)),
@@ -93,6 +107,9 @@ def main() -> None:
           f"parser {batch_runs._loads.__module__}; load {load()}")
     cpp = cpp_single_run_s()
     parts = python_breakdown()
+    ceiling = {1: core_throughput(args.runs // 4, 1), cores: core_throughput(args.runs // 4, cores)}
+    print(f"core simulate_many ceiling now: {ceiling[1]:.0f} runs/s on 1 thread, {ceiling[cores]:.0f} on {cores} "
+          f"(load {load()})")
     results = {}
     wanted = args.backends.split(",")
     configs = {"serial": ("one thread", dict(workers=1)),
@@ -134,17 +151,22 @@ def main() -> None:
         results[name] = (label, med, best, same, int((frame["status"] == "ok").sum()))
 
     print()
-    print("| where | runs/s (median) | runs/s (best) | per run | vs cores x C++ single-run rate | same numbers as serial |")
-    print("|---|---:|---:|---:|---:|---|")
+    print("| where | runs/s (median) | runs/s (best) | per run | vs cores x C++ single-run rate | vs core simulate_many now "
+          "| same numbers as serial |")
+    print("|---|---:|---:|---:|---:|---:|---|")
     if cpp:
         print(f"| C++ `hes_bench`, one run (summary only, median of 500) | {1 / cpp:.0f} | | {cpp * 1e3:.3f} ms | "
-              f"1 core: 100 % | |")
+              f"1 core: 100 % | | |")
+    for n in ceiling:
+        print(f"| core `simulate_many` (C++ pool, JSON text out), {n} thread(s), {args.runs // 4} runs | {ceiling[n]:.0f} | | "
+              f"{1e3 / ceiling[n]:.3f} ms | " + (f"{ceiling[n] / (n / cpp) * 100:.0f} % of {n} x C++" if cpp else "-")
+              + " | 100 % | |")
     for name, (label, med, best, same, ok) in results.items():
         rate, best_rate = args.runs / med, args.runs / best
         n = 1 if name == "serial" else cores
         share = f"{rate / (n / cpp) * 100:.0f} % of {n} x C++" if cpp else "-"
         print(f"| hes.batch, {label}, {args.runs} runs | {rate:.0f} | {best_rate:.0f} | {med / args.runs * 1e3:.3f} ms | "
-              f"{share} | {'(reference)' if same is None else ('yes' if same else 'NO')} |")
+              f"{share} | {rate / ceiling[n] * 100:.0f} % | {'(reference)' if same is None else ('yes' if same else 'NO')} |")
     print()
     print("One run on one thread, by part (median):")
     for part, seconds in parts.items():

@@ -1,11 +1,13 @@
 """Many runs: `hes.batch` (a list or table of vehicle x cycle runs) and `hes.sweep` (one vehicle and
 cycle, a table of parameter values), on local threads, local processes or Dask distributed.
 
-Each distinct vehicle file is read once per batch, and each distinct variant (the vehicle with its
-`cda_m2`, `rolling_resistance_coefficient` and `final_drive_ratio` overrides) is parsed and
-validated in C++ once per batch (per worker process on the process and Dask backends); each
-distinct cycle is parsed once. The runs themselves call the C++ core with the loaded inputs, and
-the core releases the GIL while it simulates, so threads run in parallel.
+Each distinct vehicle file is read once per batch and, per model preset, loaded, validated and
+prepared by the core (`hes.prepare`: its tables derived once) once per batch on threads, once
+per worker process on the process and Dask backends; each distinct cycle is parsed once. The
+overrides `cda_m2`, `rolling_resistance_coefficient` and `final_drive_ratio`, and the loading,
+are variants of the prepared vehicle (the core gives the numbers of the same change made in the
+vehicle file), so a sweep never re-parses the vehicle. The runs of a chunk are one call of the
+core's simulate_many, which releases the GIL, so threads run in parallel.
 
 A run that fails (a missing file, a vehicle the core rejects, a payload fraction outside [0, 1])
 gives a row with status "error" and the one-line message; the batch goes on. Runs given in a form
@@ -48,12 +50,6 @@ STATUS_COLUMNS = ("status", "error", "run_key", "vehicle_sha256", "cycle_sha256"
 # From the run's document "vehicle" section: the loading actually simulated.
 VEHICLE_COLUMNS = ("vehicle_name", "fuel", "mass_kg", "payload_kg")
 PROGRESS_MIN_RUNS = 200  # progress=None shows a bar only for batches at least this long, on a terminal
-
-# Where each override goes in the vehicle file.
-_OVERRIDE_PATHS = {"cda_m2": ("vehicle", "cda_m2"),
-                   "rolling_resistance_coefficient": ("vehicle", "rolling_resistance_coefficient"),
-                   "final_drive_ratio": ("final_drive", "ratio")}
-
 
 def _error(field: str, reason: str):
     _core.raise_input_error(field, reason)
@@ -180,7 +176,7 @@ class _Inputs:
 
     def __init__(self):
         self._vehicle_text: dict = {}   # source key -> (text, source, sha) or InputError
-        self._variants: dict = {}       # (vehicle sha, overrides) -> (text, source, sha) or error message
+        self._axles: dict = {}          # vehicle sha -> whether it has vehicle.axles
         self._cycles: dict = {}         # source key -> (payload, record) or error message
 
     def vehicle(self, vehicle):
@@ -209,24 +205,18 @@ class _Inputs:
                 self._vehicle_text[key] = e
         return self._vehicle_text[key]
 
-    def variant(self, vehicle, overrides, model):
-        """(text, source, sha) of the vehicle with `overrides` applied, or raises InputError."""
+    def has_axles(self, vehicle) -> bool:
+        """Whether the vehicle file gives per-axle tyre data (vehicle.axles)."""
         base = self.vehicle(vehicle)
         if isinstance(base, Exception):
             raise base
-        text, source, sha = base
-        if not overrides:
-            return base
-        key = (sha, overrides, model)
-        if key not in self._variants:
+        if base[2] not in self._axles:
             try:
-                self._variants[key] = _apply_overrides(text, source, overrides, model)
-            except _core.InputError as e:
-                self._variants[key] = e
-        found = self._variants[key]
-        if isinstance(found, Exception):
-            raise found
-        return found
+                document = json.loads(base[0])
+                self._axles[base[2]] = isinstance(document.get("vehicle"), dict) and "axles" in document["vehicle"]
+            except (ValueError, AttributeError):
+                self._axles[base[2]] = False  # not a vehicle document: the core's loader says why
+        return self._axles[base[2]]
 
     def cycle(self, cycle):
         """(payload, record): payload is ("csv", text) or ("columns", dict of arrays) or ("default",)."""
@@ -268,24 +258,6 @@ def _input_error(field, reason):
         return e
 
 
-def _apply_overrides(text: bytes, source: str, overrides, model: str):
-    try:
-        document = json.loads(text)
-    except ValueError:
-        return (text, source, _core.sha256_hex(text))  # not JSON: the core's loader names the problem
-    for key, value in overrides:
-        section, field = _OVERRIDE_PATHS[key]
-        if not isinstance(document, dict) or not isinstance(document.get(section), dict):
-            raise _input_error(key, f'the vehicle file has no "{section}" section to override')
-        if key == "rolling_resistance_coefficient" and model == "vecto" and "axles" in document[section]:
-            raise _input_error(key, "model vecto uses the vehicle's per-axle rolling resistance (vehicle.axles); "
-                                    "this override would have no effect")
-        document[section][field] = value
-    new_text = json.dumps(document).encode()
-    label = source + " with " + ", ".join(f"{k}={v!r}" for k, v in overrides)
-    return (new_text, label, _core.sha256_hex(new_text))
-
-
 def run_key(vehicle_sha: str, cycle_sha: str, spec: _Spec) -> str:
     """Stable identity of a run: the same inputs and settings give the same key in any session."""
     canonical = json.dumps({"hes": _core.version(), "vehicle": vehicle_sha, "cycle": cycle_sha,
@@ -296,26 +268,37 @@ def run_key(vehicle_sha: str, cycle_sha: str, spec: _Spec) -> str:
 
 
 # ----------------------------------------------------------------------------------------------
-# Execution. A task is (index, variant key, cycle key, payload_fraction, passengers, model); a
-# chunk is a list of tasks with the variant texts and cycle payloads it needs. Workers cache the
-# loaded C++ objects by content key, so a process loads each variant once.
+# Execution. A task is (index, vehicle key, model, cycle key, variant); a chunk is a list of
+# tasks with the vehicle texts and cycle payloads it needs. Each (vehicle, model) is loaded and
+# prepared once (hes.prepare: tables derived once) per batch on threads, per worker process on
+# processes and Dask (cached by content key); the runs of a chunk are one call of the core's
+# simulate_many per prepared vehicle, with the GIL released.
 
-_LOADED_VEHICLES: dict = {}
+_PREPARED: dict = {}
 _LOADED_CYCLES: dict = {}
+_CACHE_LIMIT = 512  # prepared vehicles (and cycles) a worker process keeps
+_WHTC_WITHOUT_PHASE = (1 / 3, 1 / 3, 1 / 3)
 
 
-_CACHE_LIMIT = 512  # loaded variants (and cycles) a worker process keeps
-
-
-def _loaded_vehicle(key, texts, cache=None):
-    cache = _LOADED_VEHICLES if cache is None else cache
+def _prepared_vehicle(key, texts, cache=None):
+    cache = _PREPARED if cache is None else cache
     found = cache.get(key)
     if found is None:
-        if cache is _LOADED_VEHICLES and len(cache) >= _CACHE_LIMIT:
+        if cache is _PREPARED and len(cache) >= _CACHE_LIMIT:
             cache.clear()
-        text, source, sha = texts[key]
+        vkey, model = key
+        text, source, sha = texts[vkey]
         try:
-            found = (_core.load_vehicle_json(text.decode("utf-8", errors="replace")), ("vehicle", source, sha))
+            vehicle = cache.get(vkey)  # the loaded vehicle, shared by its presets
+            if vehicle is None:
+                try:
+                    vehicle = _core.load_vehicle_json(text.decode("utf-8", errors="replace"))
+                except _core.InputError as e:
+                    vehicle = e
+                cache[vkey] = vehicle
+            if isinstance(vehicle, Exception):
+                raise vehicle
+            found = _core.prepare(vehicle, ("vehicle", source, sha), _WHTC_WITHOUT_PHASE, model, [])
         except _core.InputError as e:
             found = e
         cache[key] = found
@@ -396,24 +379,41 @@ def _one_line(e: BaseException) -> str:
     return message if isinstance(e, _core.InputError) else f"{type(e).__name__}: {message}"
 
 
-def run_chunk(tasks, texts, payloads, vehicles=None, cycles=None):
+def run_chunk(tasks, texts, payloads, prepared=None, cycles=None):
     """Runs a chunk of tasks; returns [(index, (names, values) of the summary or None, error or None)].
-    vehicles/cycles: loaded inputs by key (threads share the batch's); None: this process's cache."""
+    prepared/cycles: loaded inputs by key (threads share the batch's); None: this process's cache."""
     out = []
-    for index, vkey, ckey, pf, pax, model in tasks:
-        try:
-            vehicle = _loaded_vehicle(vkey, texts, vehicles)
-            if isinstance(vehicle, Exception):
-                raise vehicle
-            cycle = _loaded_cycle(ckey, payloads, cycles)
+    for (vkey, model), group in itertools.groupby(tasks, key=lambda t: (t[1], t[2])):
+        group = list(group)
+        vehicle = _prepared_vehicle((vkey, model), texts, prepared)
+        if isinstance(vehicle, Exception):
+            out += [(t[0], None, _one_line(vehicle)) for t in group]
+            continue
+        runnable, loaded, records = [], [], []
+        for t in group:
+            cycle = _loaded_cycle(t[3], payloads, cycles)
             if isinstance(cycle, Exception):
-                raise cycle
-            output = _core.run_loaded(vehicle[0], cycle[0], [vehicle[1], cycle[1]],
-                                      -1.0 if pf is None else pf, -1 if pax is None else pax, False,
-                                      (1 / 3, 1 / 3, 1 / 3), model, [])
-            out.append((index, flatten_document(_loads(output.summary_json())), None))
-        except Exception as e:  # noqa: BLE001 - a failed run is a row, never the end of the batch
-            out.append((index, None, _one_line(e)))
+                out.append((t[0], None, _one_line(cycle)))
+            else:
+                runnable.append(t)
+                loaded.append(cycle[0])
+                records.append(cycle[1])
+        if not runnable:
+            continue
+        variants = [t[4] for t in runnable]
+        try:
+            # n cycles with n variants pair up; without any override, no variants at all.
+            documents = vehicle.summaries_many(loaded, records, variants if any(variants) else [], 1, False)
+        except Exception:  # noqa: BLE001 - one bad run fails the call: run each alone for its own row
+            documents = None
+        if documents is not None:
+            out += [(t[0], flatten_document(_loads(d)), None) for t, d in zip(runnable, documents)]
+            continue
+        for t, cycle, record in zip(runnable, loaded, records):
+            try:
+                out.append((t[0], flatten_document(_loads(vehicle.run(cycle, record, t[4], False).summary_json())), None))
+            except Exception as e:  # noqa: BLE001 - a failed run is a row, never the end of the batch
+                out.append((t[0], None, _one_line(e)))
     return out
 
 
@@ -456,12 +456,14 @@ class _Progress:
 def _execute(jobs, backend: str, workers: int, scheduler, on_done):
     """Runs the jobs [(tasks, texts, payloads)], calling on_done(results) per finished job."""
     if backend == "threads":
-        vehicles, cycles = {}, {}  # this batch's loaded inputs, each loaded once before the threads start
-        for _, texts, payloads in jobs:
-            for key in texts:
-                _loaded_vehicle(key, texts, vehicles)
+        vehicles, cycles = {}, {}  # this batch's prepared vehicles and cycles, each made once before the threads start
+        for tasks, texts, payloads in jobs:
+            for key in {(t[1], t[2]) for t in tasks}:
+                if key not in vehicles:
+                    _prepared_vehicle(key, texts, vehicles)
             for key in payloads:
-                _loaded_cycle(key, payloads, cycles)
+                if key not in cycles:
+                    _loaded_cycle(key, payloads, cycles)
         if workers == 1:
             for job in jobs:
                 on_done(run_chunk(*job, vehicles, cycles))
@@ -579,9 +581,14 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
         rows.append(row)
         try:
             base = inputs.vehicle(spec.vehicle)
-            if not isinstance(base, Exception):
-                row["vehicle_sha256"] = base[2]
-            text, source, variant_sha = inputs.variant(spec.vehicle, spec.overrides, spec.model)
+            if isinstance(base, Exception):
+                raise base
+            row["vehicle_sha256"] = base[2]
+            overrides = dict(spec.overrides)
+            if ("rolling_resistance_coefficient" in overrides and spec.model == "vecto"
+                    and inputs.has_axles(spec.vehicle)):
+                raise _input_error("rolling_resistance_coefficient", "model vecto uses the vehicle's per-axle rolling "
+                                   "resistance (vehicle.axles); this override would have no effect")
             payload, record = inputs.cycle(spec.cycle)
             row["cycle_sha256"] = record[2]
             if spec.payload_fraction is not None and not 0 <= spec.payload_fraction <= 1:
@@ -591,10 +598,15 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
         except _core.InputError as e:
             row.update(status="error", error=_one_line(e))
             continue
-        texts[variant_sha] = (text, source, variant_sha)
+        texts[base[2]] = base
         payloads[record[2]] = (payload, record)
-        row["run_key"] = run_key(row["vehicle_sha256"], record[2], spec)
-        tasks.append((spec.index, variant_sha, record[2], spec.payload_fraction, spec.passengers, spec.model))
+        row["run_key"] = run_key(base[2], record[2], spec)
+        variant = overrides
+        if spec.payload_fraction is not None:
+            variant["payload_fraction"] = spec.payload_fraction
+        if spec.passengers is not None:
+            variant["passengers"] = spec.passengers
+        tasks.append((spec.index, base[2], spec.model, record[2], variant))
 
     reused = 0
     if store is not None:
@@ -613,12 +625,12 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
     if chunk_size is None:
         per_worker = 4 if backend == "threads" else 2
         chunk_size = max(1, min(256 if backend == "threads" else 1000, math.ceil(len(tasks) / (workers * per_worker))))
-    # Grouped by vehicle variant and cycle so that a worker meets few distinct inputs per chunk;
-    # rows go back to input order by index.
-    tasks.sort(key=lambda t: (t[1], t[2], t[0]))
+    # Grouped by vehicle, model and cycle so that a chunk is few calls of simulate_many and a
+    # worker meets few distinct inputs; rows go back to input order by index.
+    tasks.sort(key=lambda t: (t[1], t[2], t[3], t[0]))
     jobs = []
     for part in _chunks(tasks, int(chunk_size)):
-        jobs.append((part, {t[1]: texts[t[1]] for t in part}, {t[2]: payloads[t[2]] for t in part}))
+        jobs.append((part, {t[1]: texts[t[1]] for t in part}, {t[3]: payloads[t[3]] for t in part}))
 
     bar = _Progress(len(tasks), progress)
     unsaved: list = []

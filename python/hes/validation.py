@@ -37,7 +37,8 @@ import numpy as np
 import pandas as pd
 
 from . import _core
-from .batch_runs import OVERRIDE_KEYS, _Inputs, _missing, batch, normalise_runs
+from .api import prepare
+from .batch_runs import OVERRIDE_KEYS, _missing, batch, normalise_runs
 
 CASE_KEYS = ("id", "vehicle", "cycle", "measured_co2_g_per_km", "measured_series", "group", "payload_fraction",
              "passengers", "model") + OVERRIDE_KEYS
@@ -411,16 +412,13 @@ def validate(cases: Any, *, workers: int | None = None, backend: str = "threads"
 
     series = {}
     specs = normalise_runs(runs, base_dir=base_dir)
-    inputs = _Inputs()
     for i, (case, spec) in enumerate(zip(checked, specs)):
         if case["measured_series"] is None or table.at[i, "status"] != "ok":
             continue
         measured = read_series(case["measured_series"])
-        text = inputs.variant(spec.vehicle, spec.overrides, spec.model)[0].decode()
-        from .api import simulate
-
-        steps = simulate(text, spec.cycle, payload_fraction=spec.payload_fraction, passengers=spec.passengers,
-                         model=spec.model).steps
+        # The same run as the batch's (prepared vehicle, variant), with its step table.
+        steps = prepare(spec.vehicle, model=spec.model).simulate(
+            spec.cycle, payload_fraction=spec.payload_fraction, passengers=spec.passengers, **dict(spec.overrides)).steps
         # Step k covers [t_k, t_k+1]; its engine state is plotted at the step's start time.
         frame = pd.DataFrame({"time_s": measured["time_s"]})
         for c in SERIES_COLUMNS:

@@ -98,7 +98,7 @@ def test_failed_runs_are_rows_and_the_batch_goes_on(truck, data_dir, tmp_path):
     assert "missing.json" in errors[1] and errors[1].startswith("vehicle file:")
     assert errors[2].startswith("payload_fraction:")
     assert errors[3].startswith("vehicle.curb_mass_kg:")
-    assert errors[4].startswith("vehicle.cda_m2:")
+    assert errors[4].startswith("cda_m2:")
     assert errors[5].startswith("cycle")
     assert errors[6].startswith("passengers:")
     assert all("\n" not in e for e in errors[1:7])
@@ -122,20 +122,38 @@ def test_malformed_runs_raise_naming_the_field():
         hes.batch({"payload_fraction": 0.5})
 
 
-def test_each_distinct_vehicle_variant_is_parsed_once(truck, monkeypatch):
-    calls = []
-    real = hes._core.load_vehicle_json
+def _with_axles(data_dir):
+    spec = json.loads((data_dir / "small_vehicle.json").read_text())
+    spec["vehicle"]["axles"] = [{"rrc_iso": 0.006, "fz_iso_n": 30000, "tyres": 2, "load_share": 0.4},
+                                {"rrc_iso": 0.006, "fz_iso_n": 30000, "tyres": 4, "load_share": 0.6}]
+    return spec
 
-    def counting(text):
-        calls.append(len(text))
-        return real(text)
 
-    monkeypatch.setattr(batch_runs._core, "load_vehicle_json", counting)
+def test_each_distinct_vehicle_is_parsed_and_prepared_once(truck, data_dir, monkeypatch):
+    loads, prepares = [], []
+    real_load, real_prepare = hes._core.load_vehicle_json, hes._core.prepare
+
+    def counting_load(text):
+        loads.append(len(text))
+        return real_load(text)
+
+    def counting_prepare(*args):
+        prepares.append(args[3])  # the model preset
+        return real_prepare(*args)
+
+    monkeypatch.setattr(batch_runs._core, "load_vehicle_json", counting_load)
+    monkeypatch.setattr(batch_runs._core, "prepare", counting_prepare)
     runs = [{"vehicle": truck, "payload_fraction": p / 10, "cda_m2": cda} for p in range(6) for cda in (4.5, 5.0, 5.5)]
-    runs += [{"payload_fraction": p / 10} for p in range(6)]  # the embedded vehicle
-    df = hes.batch(runs, workers=2)
-    assert (df["status"] == "ok").all() and len(df) == 24
-    assert len(calls) == 4  # three CdA variants of the file, the embedded vehicle
+    runs += [{"payload_fraction": p / 10} for p in range(6)]  # the embedded vehicle: the same text as the file
+    axles = _with_axles(data_dir)
+    runs += [{"vehicle": axles, "model": model, "final_drive_ratio": r} for model in ("paper", "vecto") for r in (3.5, 3.9)]
+    df = hes.batch(runs, workers=2, chunk_size=4)
+    assert (df["status"] == "ok").all() and len(df) == 28
+    # Vehicles are known by content: the truck (file and embedded), the vehicle with axles under
+    # two presets; the overrides and loadings are variants of the prepared vehicles.
+    assert df["vehicle_sha256"][0] == df["vehicle_sha256"][18]
+    assert len(prepares) == 3 and sorted(prepares) == ["paper", "paper", "vecto"]
+    assert len(loads) == 2
 
 
 def test_serial_threads_processes_and_dask_give_the_same_numbers(truck):
@@ -274,3 +292,14 @@ def test_an_interrupted_batch_keeps_what_finished(tmp_path, monkeypatch):
     resumed = hes.batch(runs, workers=1, out=out)
     assert resumed.attrs == {"runs_simulated": 6, "runs_reused": 4}
     pd.testing.assert_frame_equal(resumed, hes.batch(runs, workers=2))
+
+
+def test_rolling_resistance_override_refused_where_the_axles_decide(data_dir):
+    """Under the vecto preset a vehicle with per-axle tyre data takes its rolling resistance from
+    the axles; an override of the coefficient would silently do nothing, so it fails the run."""
+    spec = _with_axles(data_dir)
+    df = hes.batch([{"vehicle": spec, "model": "vecto", "rolling_resistance_coefficient": 0.009},
+                    {"vehicle": spec, "model": "vecto"},
+                    {"vehicle": spec, "model": "paper", "rolling_resistance_coefficient": 0.009}], workers=1)
+    assert df["status"].tolist() == ["error", "ok", "ok"]
+    assert df["error"][0].startswith("rolling_resistance_coefficient:") and "vehicle.axles" in df["error"][0]

@@ -49,13 +49,13 @@ def _prepared_inputs():
     return prepared, cycle, c_record
 
 
-def core_throughput(runs: int, threads: int) -> float:
-    """Runs per second of the core's own simulate_many (C++ thread pool, summary JSON text out,
-    nothing parsed), at the machine's load of the moment: the ceiling of any batch."""
+def core_throughput(runs: int, threads: int) -> tuple[float, float]:
+    """(runs per second, CPU s per run) of the core's own simulate_many (C++ thread pool, summary
+    JSON text out, nothing parsed), at the machine's load of the moment: the ceiling of a batch."""
     prepared, cycle, record = _prepared_inputs()
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     prepared.summaries_many([cycle] * runs, [record] * runs, [], threads, False)
-    return runs / (time.perf_counter() - t)
+    return runs / (time.perf_counter() - t), (time.process_time() - c) / runs
 
 
 def python_breakdown(repeats: int = 300) -> dict:
@@ -84,15 +84,18 @@ def python_breakdown(repeats: int = 300) -> dict:
 
 
 def timed_batch(runs, repeats, **options):
-    times, frame = [], None
+    """(median wall s, best wall s, median CPU s of this process, last frame)."""
+    times, cpu, frame = [], [], None
     for _ in range(repeats):
         before = load()
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         frame = hes.batch(runs, progress=False, **options)
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
         shown = {k: (v if k != "scheduler" else "client") for k, v in options.items()}
-        print(f"    {shown}: {len(runs) / times[-1]:.0f} runs/s (load before {before}, after {load()})")
-    return statistics.median(times), min(times), frame
+        print(f"    {shown}: {len(runs) / times[-1]:.0f} runs/s, this process's CPU {cpu[-1] / len(runs) * 1e6:.0f} us/run "
+              f"(load before {before}, after {load()})")
+    return statistics.median(times), min(times), statistics.median(cpu), frame
 
 
 def main() -> None:
@@ -107,9 +110,11 @@ def main() -> None:
           f"parser {batch_runs._loads.__module__}; load {load()}")
     cpp = cpp_single_run_s()
     parts = python_breakdown()
-    ceiling = {1: core_throughput(args.runs // 4, 1), cores: core_throughput(args.runs // 4, cores)}
-    print(f"core simulate_many ceiling now: {ceiling[1]:.0f} runs/s on 1 thread, {ceiling[cores]:.0f} on {cores} "
-          f"(load {load()})")
+    measured = {1: core_throughput(args.runs // 4, 1), cores: core_throughput(args.runs // 4, cores)}
+    ceiling = {n: rate for n, (rate, _) in measured.items()}
+    core_cpu = {n: cpu for n, (_, cpu) in measured.items()}
+    print(f"core simulate_many ceiling now: {ceiling[1]:.0f} runs/s on 1 thread, {ceiling[cores]:.0f} on {cores}; "
+          f"CPU {core_cpu[1] * 1e6:.0f} and {core_cpu[cores] * 1e6:.0f} us/run (load {load()})")
     results = {}
     wanted = args.backends.split(",")
     configs = {"serial": ("one thread", dict(workers=1)),
@@ -134,7 +139,7 @@ def main() -> None:
             label, options = configs[name]
         print(f"  {label}:")
         try:
-            med, best, frame = timed_batch(runs, args.repeats, **options)
+            med, best, cpu, frame = timed_batch(runs, args.repeats, **options)
         finally:
             if client is not None:
                 client.close()
@@ -148,25 +153,27 @@ def main() -> None:
                 same = True
             except AssertionError:
                 same = False
-        results[name] = (label, med, best, same, int((frame["status"] == "ok").sum()))
+        results[name] = (label, med, best, same, cpu)
 
     print()
-    print("| where | runs/s (median) | runs/s (best) | per run | vs cores x C++ single-run rate | vs core simulate_many now "
-          "| same numbers as serial |")
-    print("|---|---:|---:|---:|---:|---:|---|")
+    print("| where | runs/s (median) | runs/s (best) | wall per run | CPU per run (this process) "
+          "| vs cores x C++ single-run rate | vs core simulate_many now | same numbers as serial |")
+    print("|---|---:|---:|---:|---:|---:|---:|---|")
     if cpp:
-        print(f"| C++ `hes_bench`, one run (summary only, median of 500) | {1 / cpp:.0f} | | {cpp * 1e3:.3f} ms | "
+        print(f"| C++ `hes_bench`, one run (summary only, median of 500) | {1 / cpp:.0f} | | {cpp * 1e3:.3f} ms | | "
               f"1 core: 100 % | | |")
     for n in ceiling:
         print(f"| core `simulate_many` (C++ pool, JSON text out), {n} thread(s), {args.runs // 4} runs | {ceiling[n]:.0f} | | "
-              f"{1e3 / ceiling[n]:.3f} ms | " + (f"{ceiling[n] / (n / cpp) * 100:.0f} % of {n} x C++" if cpp else "-")
-              + " | 100 % | |")
-    for name, (label, med, best, same, ok) in results.items():
+              f"{1e3 / ceiling[n]:.3f} ms | {core_cpu[n] * 1e3:.3f} ms | "
+              + (f"{ceiling[n] / (n / cpp) * 100:.0f} % of {n} x C++" if cpp else "-") + " | 100 % | |")
+    for name, (label, med, best, same, cpu) in results.items():
         rate, best_rate = args.runs / med, args.runs / best
         n = 1 if name == "serial" else cores
         share = f"{rate / (n / cpp) * 100:.0f} % of {n} x C++" if cpp else "-"
+        cpu_text = f"{cpu / args.runs * 1e3:.3f} ms" if name in ("serial", "threads") else "(in workers)"
         print(f"| hes.batch, {label}, {args.runs} runs | {rate:.0f} | {best_rate:.0f} | {med / args.runs * 1e3:.3f} ms | "
-              f"{share} | {rate / ceiling[n] * 100:.0f} % | {'(reference)' if same is None else ('yes' if same else 'NO')} |")
+              f"{cpu_text} | {share} | {rate / ceiling[n] * 100:.0f} % | "
+              f"{'(reference)' if same is None else ('yes' if same else 'NO')} |")
     print()
     print("One run on one thread, by part (median):")
     for part, seconds in parts.items():

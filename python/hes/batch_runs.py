@@ -323,7 +323,7 @@ def _loaded_cycle(key, payloads, cache=None):
     return found
 
 
-_SHAPES: dict = {}  # document layout -> column names of its values in walk order (None: not a column)
+_SHAPES: dict = {}  # document layout -> column names of its numbers in walk order
 
 
 def _walk(mapping, values):
@@ -341,27 +341,36 @@ def _names(document) -> tuple:
         for k, v in mapping.items():
             if isinstance(v, dict):
                 put(prefix + k + ".", v, False)
-            else:
-                names.append(None if (skip_phase and k == "phase") else prefix + k)
+            elif not (skip_phase and k == "phase"):
+                names.append(prefix + k)
 
     put("", document["summary"], False)
     for phase, values in document["phases"].items():
         put(phase + ".", values, True)
-    return tuple(names) + VEHICLE_COLUMNS
+    return tuple(names) + _VEHICLE_NUMBERS
+
+
+_VEHICLE_NUMBERS = ("mass_kg", "payload_kg")
+_VEHICLE_TEXTS = ("vehicle_name", "fuel")
 
 
 def flatten_document(document: dict) -> tuple:
-    """The summary columns of one run as (names, values): the whole cycle's fields by name (nested
-    ones joined by dots, e.g. `energy_kwh.air_drag`), each phase's as `urban.co2_g_per_km`, and
-    the vehicle's name, fuel and simulated mass and payload. A name None marks a value that is no
-    column (the phase's own name). `names` is one shared tuple per document layout."""
+    """The summary columns of one run as (names, numbers, texts): the whole cycle's fields by name
+    (nested ones joined by dots, e.g. `energy_kwh.air_drag`), each phase's as
+    `urban.co2_g_per_km`, the simulated mass and payload; texts are the vehicle's name and fuel.
+    `names` is one shared tuple per document layout; numbers may hold None (no value)."""
     summary, phases = document["summary"], document["phases"]
     values: list = []
     _walk(summary, values)
     for phase in phases.values():
-        _walk(phase, values)
+        for k, v in phase.items():
+            if v.__class__ is dict:
+                _walk(v, values)
+            elif k != "phase":
+                values.append(v)
     vehicle = document["vehicle"]
-    values += (vehicle.get("name"), vehicle.get("fuel"), vehicle.get("mass_kg"), vehicle.get("payload_kg"))
+    values.append(vehicle.get("mass_kg"))
+    values.append(vehicle.get("payload_kg"))
     # The names depend only on the layout, so they are worked out once per layout.
     shape = (len(values), tuple(summary), tuple(phases))
     names = _SHAPES.get(shape)
@@ -370,7 +379,7 @@ def flatten_document(document: dict) -> tuple:
         if len(names) != len(values):
             raise RuntimeError("summary document: names and values disagree")
         _SHAPES[shape] = names
-    return names, values
+    return names, values, (vehicle.get("name"), vehicle.get("fuel"))
 
 
 def _one_line(e: BaseException) -> str:
@@ -682,26 +691,28 @@ def _frame(rows: list, summaries: list) -> pd.DataFrame:
     """The result table. One dtype per column whatever mix of fresh, failed and stored rows made
     it: counts are nullable integers, other numbers float64 (NaN where absent), text objects."""
     n = len(rows)
-    groups: dict = {}  # id(names) -> (names, row indices, value lists)
+    groups: dict = {}  # id(names) -> (names, row indices, number lists, text pairs)
     for i, summary in enumerate(summaries):
         if summary is not None:
             group = groups.get(id(summary[0]))
             if group is None:
-                group = groups[id(summary[0])] = (summary[0], [], [])
+                group = groups[id(summary[0])] = (summary[0], [], [], [])
             group[1].append(i)
             group[2].append(summary[1])
+            group[3].append(summary[2])
     columns = list(RUN_KEYS) + list(STATUS_COLUMNS)
     seen = set(columns)
-    for names, _, _ in groups.values():
+    for names, _, _, _ in groups.values():
         for name in names:
-            if name is not None and name not in seen and name not in VEHICLE_COLUMNS:
+            if name not in seen and name not in VEHICLE_COLUMNS:
                 seen.add(name)
                 columns.append(name)
-    columns += [c for c in VEHICLE_COLUMNS if any(c in g[0] for g in groups.values())]
-    summary_columns = columns[len(RUN_KEYS) + len(STATUS_COLUMNS):]
+    if groups:
+        columns += list(VEHICLE_COLUMNS)
+    head = len(RUN_KEYS) + len(STATUS_COLUMNS)
 
     data = {}
-    for column in columns[:len(RUN_KEYS) + len(STATUS_COLUMNS)]:
+    for column in columns[:head]:
         values = [row[column] for row in rows]
         if column in _TEXT_COLUMNS:
             data[column] = np.array(values, dtype=object)
@@ -710,20 +721,24 @@ def _frame(rows: list, summaries: list) -> pd.DataFrame:
             data[column] = pd.arrays.IntegerArray(np.array([0 if v is None else v for v in values], dtype=np.int64), mask)
         else:
             data[column] = np.array(values, dtype=np.float64)
-    arrays = {c: (np.full(n, None, dtype=object) if c in _TEXT_COLUMNS else np.full(n, np.nan)) for c in summary_columns}
-    for names, indices, value_lists in groups.values():
+    numbers = {c: np.full(n, np.nan) for c in columns[head:] if c not in _VEHICLE_TEXTS}
+    texts = {c: np.full(n, None, dtype=object) for c in _VEHICLE_TEXTS} if groups else {}
+    for names, indices, number_lists, text_pairs in groups.values():
         where = np.array(indices, dtype=np.intp)
-        for name, column in zip(names, zip(*value_lists)):
-            if name is None:
-                continue
-            target = arrays[name]
-            target[where] = np.array(column, dtype=target.dtype)
-    for column in summary_columns:
-        values = arrays[column]
-        if _is_count(column):
+        block = np.array(number_lists, dtype=np.float64)  # None -> NaN
+        for j, name in enumerate(names):
+            numbers[name][where] = block[:, j]
+        for j, name in enumerate(_VEHICLE_TEXTS):
+            texts[name][where] = [pair[j] for pair in text_pairs]
+    for column in columns[head:]:
+        if column in texts:
+            data[column] = texts[column]
+        elif _is_count(column):
+            values = numbers[column]
             mask = np.isnan(values)
-            values = pd.arrays.IntegerArray(np.where(mask, 0, values).astype(np.int64), mask)
-        data[column] = values
+            data[column] = pd.arrays.IntegerArray(np.where(mask, 0, values).astype(np.int64), mask)
+        else:
+            data[column] = numbers[column]
     return pd.DataFrame(data, columns=columns)
 
 

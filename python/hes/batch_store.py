@@ -21,6 +21,7 @@ _RUN_COLUMNS = ("run_id", "vehicle", "cycle", "payload_fraction", "passengers", 
                 "rolling_resistance_coefficient", "final_drive_ratio", "status", "error")
 # Columns worked out afresh for each run (its identity and the digests of its inputs).
 _ROW_COLUMNS = ("run_key", "vehicle_sha256", "cycle_sha256")
+_TEXTS = ("vehicle_name", "fuel")  # the text columns of a result; every other one is a number
 
 
 def _pyarrow():
@@ -71,11 +72,13 @@ class Store:
         found = {}
         for frame in frames:
             ok = frame[frame["status"] == "ok"]
-            names = tuple(c for c in ok.columns if c not in _RUN_COLUMNS and c not in _ROW_COLUMNS)
-            # Missing values as None, numbers as Python numbers, as a fresh run gives them.
-            columns = [ok[c].astype(object).where(ok[c].notna(), None).tolist() for c in names]
-            for key, values in zip(ok["run_key"], zip(*columns) if columns else [()] * len(ok)):
-                found[key] = (names, list(values))
+            names = tuple(c for c in ok.columns if c not in _RUN_COLUMNS and c not in _ROW_COLUMNS and c not in _TEXTS)
+            # Numbers as float64 (NaN where none), as the result table turns fresh ones into.
+            numbers = ok[list(names)].astype("float64").to_numpy().tolist() if names else [[]] * len(ok)
+            texts = list(zip(*(ok[c].astype(object).where(ok[c].notna(), None).tolist() if c in ok.columns
+                               else [None] * len(ok) for c in _TEXTS)))
+            for key, values, pair in zip(ok["run_key"], numbers, texts):
+                found[key] = (names, values, pair)
         return found
 
     def write_part(self, frame: pd.DataFrame) -> None:

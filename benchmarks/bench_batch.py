@@ -6,6 +6,7 @@ must give the same numbers as the serial batch (checked, printed).
 
     cmake --build build/cpp --target hes_bench      # (scripts/test.sh builds it)
     python benchmarks/bench_batch.py [--runs 10000] [--repeats 3]
+    python benchmarks/bench_batch.py --runs 2500 --interleaved 4     # alternating pairs (shared machine)
 
 The target of issue 7: the batch on all local cores within 25 % of (cores x the single-run C++
 rate). The machine may be shared: the load average is printed before and after each figure.
@@ -98,12 +99,59 @@ def timed_batch(runs, repeats, **options):
     return statistics.median(times), min(times), statistics.median(cpu), frame
 
 
+def interleaved(runs: int, rounds: int) -> None:
+    """On a shared machine the load changes between figures: here each pair is measured in
+    alternation, `rounds` times, and the best and median are printed. (1) One thread: the core's
+    own simulate_many, one prepared.run per run without the JSON text, and hes.batch, in wall
+    and CPU time of this process. (2) hes.batch on all cores with threads and with processes."""
+    cores = batch_runs._default_workers()
+    prepared, cycle, record = _prepared_inputs()
+
+    def loop():
+        for _ in range(runs):
+            prepared.run(cycle, record, {}, False)
+
+    cases = {"core simulate_many (JSON text out)": lambda: prepared.summaries_many([cycle] * runs, [record] * runs, [], 1, False),
+             "core run, summary only (no JSON text)": loop,
+             "hes.batch, one thread": lambda: hes.batch([{}] * runs, workers=1, progress=False)}
+    wall, cpu = {k: [] for k in cases}, {k: [] for k in cases}
+    for _ in range(rounds):
+        for name, fn in cases.items():
+            t, c = time.perf_counter(), time.process_time()
+            fn()
+            wall[name].append((time.perf_counter() - t) / runs)
+            cpu[name].append((time.process_time() - c) / runs)
+    print(f"\nInterleaved, one thread, {runs} runs x {rounds} rounds (load now {load()}):")
+    print("| what | wall per run, best | wall per run, median | CPU per run, best | CPU per run, median |")
+    print("|---|---:|---:|---:|---:|")
+    for name in cases:
+        w, c = sorted(wall[name]), sorted(cpu[name])
+        print(f"| {name} | {w[0] * 1e6:.0f} us | {w[len(w) // 2] * 1e6:.0f} us | {c[0] * 1e6:.0f} us | {c[len(c) // 2] * 1e6:.0f} us |")
+    rates = {"threads": [], "processes": []}
+    for _ in range(rounds):
+        for backend in rates:
+            t = time.perf_counter()
+            hes.batch([{}] * (runs * 2), workers=cores, backend=backend, progress=False)
+            rates[backend].append(runs * 2 / (time.perf_counter() - t))
+    print(f"\nInterleaved, {cores} workers, {runs * 2} runs x {rounds} rounds (load now {load()}):")
+    print("| backend | runs/s, best | runs/s, median | all |")
+    print("|---|---:|---:|---|")
+    for backend, r in rates.items():
+        r = sorted(r)
+        print(f"| {backend} | {r[-1]:.0f} | {r[len(r) // 2]:.0f} | {', '.join(f'{x:.0f}' for x in r)} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=10000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--backends", default="serial,threads,processes,dask")
+    ap.add_argument("--interleaved", type=int, default=0, metavar="ROUNDS",
+                    help="instead: the alternating comparisons of interleaved() with --runs runs, ROUNDS rounds")
     args = ap.parse_args()
+    if args.interleaved:
+        interleaved(args.runs, args.interleaved)
+        return
     cores = batch_runs._default_workers()
     runs = [{}] * args.runs  # the default vehicle on its cycle, summary only
     print(f"machine: {platform.machine()}, {cores} usable cores, python {platform.python_version()}, hes {hes.__version__}, "

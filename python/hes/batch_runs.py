@@ -583,6 +583,7 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
     summaries: list = [None] * len(specs)  # per run: (names, values) of its summary, once it ran
     texts: dict = {}
     payloads: dict = {}
+    run_keys: dict = {}  # the same spec, the same key: hashed once
     tasks = []
     for spec in specs:
         row = dict(spec.given)
@@ -609,7 +610,11 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
             continue
         texts[base[2]] = base
         payloads[record[2]] = (payload, record)
-        row["run_key"] = run_key(base[2], record[2], spec)
+        identity = (base[2], record[2], spec.payload_fraction, spec.passengers, spec.model, spec.overrides)
+        key = run_keys.get(identity)
+        if key is None:
+            key = run_keys[identity] = run_key(base[2], record[2], spec)
+        row["run_key"] = key
         variant = overrides
         if spec.payload_fraction is not None:
             variant["payload_fraction"] = spec.payload_fraction

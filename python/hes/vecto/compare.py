@@ -1,9 +1,14 @@
 """HES against VECTO on VECTO's own runs (the paper's section 3.2 and Table 6, and beyond):
 each VECTO run's actual speed, grade and gears over time (.vmod) become our cycle; the same
-vehicle at the same mass is simulated in three configurations and compared run by run."""
+vehicle at the same mass is simulated in three configurations and compared run by run.
+
+The road is VECTO's: its grade belongs to the distance VECTO's speed trace covers, so a run of
+ours that falls behind the trace is given the grade of the road at its own position (fixed
+point over the distance driven, `simulate_on_road`). Our g/km is over our own distance."""
 from __future__ import annotations
 
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +44,26 @@ ENERGY_TERMS = {
 MODAL_TERMS = {"Ploss GB [kW]": "gearbox_loss", "Ploss Diff [kW]": "axle_loss"}
 LOADING_KEYS = {"empty": "empty", "reference": "ref", "full": "full"}
 
+# An energy term VECTO puts below this is noise for a percentage (VECTO's Eacc of a run is
+# 0.0007 kWh, a difference of 0.001 kWh would read as +140 %): reported as n/a.
+NEAR_ZERO_KWH = 0.05
+# Our distance differing from VECTO's summary distance by more than this is warned about
+# (VECTO's own bookkeeping accounts for 0.01-0.05 %, see docs/vecto.md).
+DISTANCE_WARNING_PERCENT = 0.1
+# A step counts as reduced speed in the comparison when our end speed is this far below the
+# trace's. VECTO 3.0.1 writes its trace at 4 decimals, so the end speed we rebuild from it
+# (v_act + acc dt / 2) is uncertain by about 2e-4 km/h; on the full-load curve, where VECTO's
+# trace rides, a power difference of 1e-4 between the two models already puts us a few 1e-4 km/h
+# low in every step. 0.01 km/h is 50 times the rebuilding uncertainty and a distance of under
+# 1.4 mm per 0.5 s step; the core's own count (any deficit above 1e-6 m/s) is reported beside it.
+REDUCED_SPEED_TOLERANCE_KMH = 0.01
+# Reduced-speed time (beyond the tolerance) above this is warned about.
+REDUCED_SPEED_WARNING_S = 1.0
+# Fixed point of grade over distance: stop when the positions the grades were taken at and the
+# positions then driven agree within this; at most this many simulations per run.
+POSITION_TOLERANCE_M = 0.5
+MAX_ROAD_ITERATIONS = 8
+
 
 def _key(text: str) -> str:
     return re.sub(r"[^a-z0-9]", "", str(text).lower())
@@ -49,32 +74,103 @@ def _column(frame, prefix: str, path, required=True):
         if _key(name).startswith(_key(prefix)):
             return frame[name].to_numpy(dtype=float)
     if required:
-        _core.raise_input_error(f"{files.file_name(path)}", f"no column {prefix!r}")
+        files.fail(f"{files.file_name(path)}", f"no column {prefix!r}")
     return None
 
 
-def cycle_from_vmod(vmod) -> dict:
+def cycle_from_vmod(vmod, source=None) -> dict:
     """VECTO modal data -> cycle columns at the step boundaries: VECTO steps have constant
-    acceleration, time is the step's mid-point and v_act its mean speed (notes 1.12)."""
+    acceleration, time is the step's mid-point and v_act its mean speed (notes 1.12).
+
+    Besides the cycle (time_s, speed_kmh, grade_percent by time, gear) it returns VECTO's road:
+    `road_distance_m`, the distance VECTO's trace has covered at each boundary, and
+    `road_altitude_m`, the altitude there (the step grades integrated over that distance).
+    `grade_over_distance` takes the grade of this road between any two positions."""
+    name = source or (vmod if not hasattr(vmod, "columns") else "vmod")
     frame = files.read_vmod(vmod) if not hasattr(vmod, "columns") else vmod
-    dt_all = _column(frame, "dt", vmod, required=False)
+    dt_all = _column(frame, "dt", name, required=False)
     if dt_all is not None:  # steps shorter than the file's 4 decimals read as dt = 0: drop them
         frame = frame[dt_all > 0]
-    time = _column(frame, "time", vmod)
-    dt = _column(frame, "dt", vmod, required=False)
+    if len(frame) < 2:
+        files.fail(files.file_name(name), "needs at least 2 steps with a duration")
+    time = _column(frame, "time", name)
+    dt = _column(frame, "dt", name, required=False)
     if dt is None:  # VECTO 2.2: 1 Hz
         dt = np.ones_like(time)
-    v_act = _column(frame, "v_act", vmod) / 3.6
-    acc = _column(frame, "acc", vmod)
-    grade = _column(frame, "grad", vmod)
-    gear = _column(frame, "Gear", vmod)
+    v_act = _column(frame, "v_act", name) / 3.6
+    acc = _column(frame, "acc", name)
+    grade = _column(frame, "grad", name)
+    gear = _column(frame, "Gear", name)
+    for label, values in (("time", time), ("dt", dt), ("v_act", v_act), ("acc", acc), ("grad", grade), ("Gear", gear)):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            files.fail(f"{files.file_name(name)}: step {bad[0] + 1}, column {label}", "empty or not a number")
     start = time[0] - dt[0] / 2
     t = np.concatenate([[start], start + np.cumsum(dt)])
     v_end = np.maximum(0.0, v_act + acc * dt / 2)
     v0 = max(0.0, v_act[0] - acc[0] * dt[0] / 2)
-    speed = np.concatenate([[v0], v_end]) * 3.6
-    return {"time_s": t, "speed_kmh": speed, "grade_percent": np.append(grade, grade[-1]),
-            "gear": np.append(gear, gear[-1]).astype(float)}
+    speed = np.concatenate([[v0], v_end])
+    # VECTO's road as its run saw it: each step's grade over the distance its trace covers there
+    # (the same mean-speed distance our core steps with).
+    step_m = 0.5 * (speed[:-1] + speed[1:]) * dt
+    road = np.concatenate([[0.0], np.cumsum(step_m)])
+    altitude = np.concatenate([[0.0], np.cumsum(step_m * grade / 100)])
+    return {"time_s": t, "speed_kmh": speed * 3.6, "grade_percent": np.append(grade, grade[-1]),
+            "gear": np.append(gear, gear[-1]).astype(float),
+            "road_distance_m": road, "road_altitude_m": altitude}
+
+
+def grade_over_distance(cycle: dict, start_m, end_m) -> np.ndarray:
+    """Grade [%] of VECTO's road (cycle_from_vmod) for steps driven from start_m to end_m [m]:
+    the altitude change over the distance, as the core takes grade from altitude; a step that
+    does not move gets the grade of the road just ahead; a step that lies exactly on the trace's
+    own step (within 1 cm at both ends) gets that step's grade unchanged."""
+    road, altitude = cycle["road_distance_m"], cycle["road_altitude_m"]
+    own = np.asarray(cycle["grade_percent"], dtype=float)[:len(road) - 1]
+    start_m, end_m = np.asarray(start_m, dtype=float), np.asarray(end_m, dtype=float)
+    n = len(start_m)
+    ds = end_m - start_m
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean = 100 * (np.interp(end_m, road, altitude) - np.interp(start_m, road, altitude)) / ds
+    moving = np.flatnonzero(np.diff(road) > 0)  # trace steps that cover distance
+    if moving.size:
+        ahead = np.clip(np.searchsorted(road[moving + 1], start_m, side="right"), 0, moving.size - 1)
+        still = own[moving[ahead]]
+    else:
+        still = np.zeros(n)
+    grade = np.where(ds > 1e-6, mean, still)
+    on_trace = (np.abs(start_m - road[:n]) <= 0.01) & (np.abs(end_m - road[1:n + 1]) <= 0.01)
+    return np.where(on_trace, own[:n], grade)
+
+
+@dataclass
+class RoadRun:
+    """One simulation on VECTO's road: the result, how many simulations the grade-over-distance
+    fixed point took, and the largest gap left between where the grade was taken and where we drove."""
+    result: object
+    iterations: int
+    position_residual_m: float
+    converged: bool
+
+
+def simulate_on_road(vehicle, cycle: dict, **kwargs) -> RoadRun:
+    """hes.simulate on a cycle from cycle_from_vmod, the grade taken by distance: the first run
+    takes the grade at the trace's positions; while the positions then driven differ from those
+    by more than POSITION_TOLERANCE_M, the grade is taken again at the positions driven."""
+    columns = {k: cycle[k] for k in ("time_s", "speed_kmh", "gear") if k in cycle}
+    grade = np.asarray(cycle["grade_percent"], dtype=float)
+    taken_at = np.asarray(cycle["road_distance_m"], dtype=float)[1:]
+    for iteration in range(1, MAX_ROAD_ITERATIONS + 1):
+        result = simulate(vehicle, {**columns, "grade_percent": grade}, **kwargs)
+        end_m = result.steps["distance_m"].to_numpy()
+        residual = float(np.max(np.abs(end_m - taken_at)))
+        if residual <= POSITION_TOLERANCE_M:
+            return RoadRun(result, iteration, residual, True)
+        start_m = np.concatenate([[0.0], end_m[:-1]])
+        step_grade = grade_over_distance(cycle, start_m, end_m)
+        grade = np.append(step_grade, step_grade[-1])
+        taken_at = end_m
+    return RoadRun(result, MAX_ROAD_ITERATIONS, residual, False)
 
 
 @dataclass
@@ -84,16 +180,48 @@ class RunComparison:
     loading: str
     mass_kg: float
     vecto_co2_g_per_km: float
-    co2_g_per_km: dict = field(default_factory=dict)       # configuration -> ours
-    energy_kwh: dict = field(default_factory=dict)         # configuration -> {vsum column: ours}
-    vecto_energy_kwh: dict = field(default_factory=dict)   # vsum column -> VECTO's
-    distance_km: dict = field(default_factory=dict)
-    vecto_distance_km: float = 0.0
-    steps: dict = field(default_factory=dict, repr=False)  # configuration -> per-step DataFrame
+    co2_g_per_km: dict = field(default_factory=dict)        # configuration -> ours, over our own distance
+    co2_g_per_vecto_km: dict = field(default_factory=dict)  # configuration -> our grams over VECTO's distance
+    co2_g: dict = field(default_factory=dict)
+    energy_kwh: dict = field(default_factory=dict)          # configuration -> {vsum column: ours}
+    vecto_energy_kwh: dict = field(default_factory=dict)    # vsum column -> VECTO's
+    distance_km: dict = field(default_factory=dict)         # configuration -> distance we drove
+    vecto_distance_km: float = 0.0                          # the .vsum's distance
+    vecto_trace_distance_km: float = 0.0                    # the distance VECTO's speed trace covers
+    reduced_speed_time_s: dict = field(default_factory=dict)   # beyond REDUCED_SPEED_TOLERANCE_KMH
+    reduced_speed_steps: dict = field(default_factory=dict)    # beyond REDUCED_SPEED_TOLERANCE_KMH
+    core_reduced_speed_steps: dict = field(default_factory=dict)  # the core's own count (1e-6 m/s)
+    max_speed_deficit_kmh: dict = field(default_factory=dict)
+    road_iterations: dict = field(default_factory=dict)     # simulations of the grade-over-distance fixed point
+    road_position_residual_m: dict = field(default_factory=dict)
+    steps: dict = field(default_factory=dict, repr=False)   # configuration -> per-step DataFrame
     vmod: object = field(default=None, repr=False)
 
     def error_percent(self, config: str) -> float:
         return 100.0 * (self.co2_g_per_km[config] - self.vecto_co2_g_per_km) / self.vecto_co2_g_per_km
+
+    def distance_difference_percent(self, config: str) -> float:
+        return 100.0 * (self.distance_km[config] - self.vecto_distance_km) / self.vecto_distance_km
+
+    def warnings(self) -> list:
+        out = []
+        for c in self.distance_km:
+            diff = self.distance_difference_percent(c)
+            if abs(diff) > DISTANCE_WARNING_PERCENT:
+                out.append(f"{self.mission} {self.loading}, {c}: distance {self.distance_km[c]:.3f} km differs from "
+                           f"VECTO's {self.vecto_distance_km:.3f} km by {diff:+.2f} % (over {DISTANCE_WARNING_PERCENT} %)")
+            if self.reduced_speed_time_s[c] > REDUCED_SPEED_WARNING_S:
+                out.append(f"{self.mission} {self.loading}, {c}: {self.reduced_speed_time_s[c]:.1f} s below VECTO's trace "
+                           f"by more than {REDUCED_SPEED_TOLERANCE_KMH} km/h (up to {self.max_speed_deficit_kmh[c]:.2f} km/h)")
+            if not self.road_position_residual_m[c] <= POSITION_TOLERANCE_M:
+                out.append(f"{self.mission} {self.loading}, {c}: grade over distance did not settle in {MAX_ROAD_ITERATIONS} "
+                           f"runs (positions differ by up to {self.road_position_residual_m[c]:.1f} m)")
+        return out
+
+
+def energy_difference(ours: float, vecto: float):
+    """Percent difference, or None when VECTO's value is below NEAR_ZERO_KWH (noise)."""
+    return 100 * (ours - vecto) / abs(vecto) if abs(vecto) >= NEAR_ZERO_KWH else None
 
 
 @dataclass
@@ -101,6 +229,11 @@ class Comparison:
     job: str
     vecto_version: str
     runs: list
+    excluded: list = field(default_factory=list)  # {"job", "cycle", "loading_kg", "reason"} per VECTO run not compared
+
+    @property
+    def configurations(self) -> list:
+        return list(self.runs[0].co2_g_per_km) if self.runs else []
 
     def mean_absolute_error_percent(self, config: str) -> float:
         return float(np.mean([abs(r.error_percent(config)) for r in self.runs]))
@@ -114,9 +247,13 @@ class Comparison:
         total = np.sum((vecto - vecto.mean()) ** 2)
         return float(1 - np.sum((vecto - ours) ** 2) / total) if total > 0 else float("nan")
 
+    def warnings(self) -> list:
+        return [w for r in self.runs for w in r.warnings()]
+
     def table(self) -> str:
-        """The Table-6-style comparison and, per run, the energy terms side by side."""
-        configs = list(CONFIGURATIONS)
+        """The Table-6-style comparison, distance and reduced speed per run, warnings, excluded
+        VECTO runs and, per run, the energy terms side by side."""
+        configs = self.configurations
         lines = [f"HES vs VECTO {self.vecto_version}: {self.job}", "",
                  "| vehicle | cycle | loading | mass [kg] | VECTO CO2 [g/km] | " + " | ".join(f"{c} [g/km] | err [%]" for c in configs) + " |",
                  "|---|---|---|---|---|" + "---|---|" * len(configs)]
@@ -127,48 +264,79 @@ class Comparison:
         for c in configs:
             lines.append(f"{c}: mean absolute error {self.mean_absolute_error_percent(c):.3f} %, "
                          f"max {self.max_absolute_error_percent(c):.3f} %, R^2 {self.r_squared(c):.5f}")
+        lines += ["", "g/km over our own distance driven; VECTO's over its .vsum distance.", "",
+                  f"distance [km] and reduced-speed time [s] (steps more than {REDUCED_SPEED_TOLERANCE_KMH} km/h below "
+                  "VECTO's trace)", "",
+                  "| cycle | loading | VECTO .vsum [km] | VECTO trace [km] | " + " | ".join(f"{c} [km] | diff [%] | reduced [s]" for c in configs) + " |",
+                  "|---|---|---|---|" + "---|---|---|" * len(configs)]
         for r in self.runs:
-            lines += ["", f"energy [kWh], {r.mission} {r.loading} (distance VECTO {r.vecto_distance_km:.3f} km)",
+            cells = " | ".join(f"{r.distance_km[c]:.3f} | {r.distance_difference_percent(c):+.3f} | {r.reduced_speed_time_s[c]:.1f}"
+                               for c in configs)
+            lines.append(f"| {r.mission} | {r.loading} | {r.vecto_distance_km:.3f} | {r.vecto_trace_distance_km:.3f} | {cells} |")
+        warnings = self.warnings()
+        lines.append("")
+        lines += [f"WARNING: {w}" for w in warnings] or ["no warnings: every distance within "
+                                                         f"{DISTANCE_WARNING_PERCENT} % of VECTO's, no reduced-speed time over {REDUCED_SPEED_WARNING_S:g} s"]
+        for e in self.excluded:
+            lines.append(f"EXCLUDED: VECTO run {e['job']} ({e['cycle']}, {e['loading_kg']} kg loading): {e['reason']}")
+        for r in self.runs:
+            lines += ["", f"energy [kWh], {r.mission} {r.loading}",
                       "| term | VECTO | " + " | ".join(f"{c} | diff [%]" for c in configs) + " |",
                       "|---|---|" + "---|---|" * len(configs)]
             for term, vecto in r.vecto_energy_kwh.items():
                 cells = []
                 for c in configs:
                     ours = r.energy_kwh[c][term]
-                    diff = 100 * (ours - vecto) / abs(vecto) if abs(vecto) > 1e-9 else float("nan")
-                    cells.append(f"{ours:.3f} | {diff:+.2f}")
+                    diff = energy_difference(ours, vecto)
+                    cells.append(f"{ours:.3f} | " + (f"{diff:+.2f}" if diff is not None else f"n/a (< {NEAR_ZERO_KWH} kWh)"))
                 lines.append(f"| {term.replace(' [kWh]', '')} | {vecto:.3f} | " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 
     def to_dict(self) -> dict:
+        configs = self.configurations
         return {
             "job": self.job, "vecto_version": self.vecto_version,
-            "configurations": {c: {"model": m, "options": o} for c, (m, o) in CONFIGURATIONS.items()},
+            "configurations": {c: {"model": CONFIGURATIONS[c][0], "options": CONFIGURATIONS[c][1]} for c in configs},
+            "co2_g_per_km_basis": "our grams over our own distance driven; co2_g_per_vecto_km: our grams over VECTO's .vsum distance",
+            "reduced_speed_tolerance_kmh": REDUCED_SPEED_TOLERANCE_KMH,
+            "near_zero_kwh": NEAR_ZERO_KWH,
             "summary": {c: {"mean_absolute_error_percent": self.mean_absolute_error_percent(c),
                             "max_absolute_error_percent": self.max_absolute_error_percent(c),
-                            "r_squared": self.r_squared(c)} for c in CONFIGURATIONS},
+                            "r_squared": self.r_squared(c)} for c in configs},
+            "warnings": self.warnings(),
+            "excluded": self.excluded,
             "runs": [{"vehicle": r.vehicle, "mission": r.mission, "loading": r.loading, "mass_kg": r.mass_kg,
                       "vecto_co2_g_per_km": r.vecto_co2_g_per_km, "co2_g_per_km": r.co2_g_per_km,
-                      "error_percent": {c: r.error_percent(c) for c in r.co2_g_per_km},
+                      "co2_g_per_vecto_km": r.co2_g_per_vecto_km, "co2_g": r.co2_g,
+                      "error_percent": {c: r.error_percent(c) for c in configs},
                       "vecto_energy_kwh": r.vecto_energy_kwh, "energy_kwh": r.energy_kwh,
-                      "distance_km": r.distance_km, "vecto_distance_km": r.vecto_distance_km} for r in self.runs],
+                      "energy_difference_percent": {c: {t: energy_difference(r.energy_kwh[c][t], v)
+                                                        for t, v in r.vecto_energy_kwh.items()} for c in configs},
+                      "distance_km": r.distance_km, "vecto_distance_km": r.vecto_distance_km,
+                      "vecto_trace_distance_km": r.vecto_trace_distance_km,
+                      "distance_difference_percent": {c: r.distance_difference_percent(c) for c in configs},
+                      "reduced_speed_time_s": r.reduced_speed_time_s, "reduced_speed_steps": r.reduced_speed_steps,
+                      "core_reduced_speed_steps": r.core_reduced_speed_steps,
+                      "max_speed_deficit_kmh": r.max_speed_deficit_kmh,
+                      "road_iterations": r.road_iterations, "road_position_residual_m": r.road_position_residual_m,
+                      "warnings": r.warnings()} for r in self.runs],
         }
 
 
-def _find_vmod(results_dir: Path, job_stem: str, mission: str, loading: str) -> Path:
+def _find_vmod(results_dir: Path, job_stem: str, mission: str, loading: str):
     want_mission, want_loading = _key(mission), LOADING_KEYS[loading]
     for path in sorted(results_dir.glob("*.vmod")):
         name = _key(path.stem[len(job_stem):] if path.stem.startswith(job_stem) else path.stem)
         if name.startswith(want_mission) and want_loading in name[len(want_mission):]:
             return path
-    _core.raise_input_error(str(results_dir), f"no .vmod for {mission} {loading} loading")
+    return None
 
 
 def _vecto_energy(row: dict, version_22: bool) -> dict:
     out = {}
     for column in ENERGY_TERMS:
         value = row.get(column)
-        if value is None:
+        if not isinstance(value, float):
             continue
         if version_22 and column not in ("EposICE [kWh]", "EnegICE [kWh]"):
             if column == "Eacc [kWh]":
@@ -178,41 +346,86 @@ def _vecto_energy(row: dict, version_22: bool) -> dict:
     return out
 
 
-def compare(job_path, results_dir, declaration_dir=None, configurations=None) -> Comparison:
+def _result_problem(row: dict):
+    """Why a .vsum row is no result to compare with (None when it is one): a Status other than
+    Success (3.0.1 writes e.g. Aborted with the error), or missing or non-numeric results."""
+    status = row.get("Status")
+    if status is not None and str(status) != "Success":
+        return f"VECTO status {str(status)[:80]!r}"
+    for column in ("CO2 [g/km]", "distance [km]", "Loading [kg]", "Mass [kg]"):
+        value = row.get(column)
+        if not isinstance(value, float) or not math.isfinite(value):
+            return f"no {column} result (got {'an empty cell' if value is None else repr(str(value)[:40])})"
+    if not row["distance [km]"] > 0 or not row["CO2 [g/km]"] > 0:
+        return f"no result (distance {row['distance [km]']:g} km, CO2 {row['CO2 [g/km]']:g} g/km)"
+    return None
+
+
+def compare(job_path, results_dir, declaration_dir=None, configurations=None, *, allow_outside_refs=False) -> Comparison:
+    """Every VECTO run of the results folder's .vsum, simulated on its .vmod trace in each
+    configuration. VECTO runs that are no result (aborted, empty) or lack a .vmod are listed in
+    `excluded` with the reason; bad input raises hes.InputError."""
     job_path, results_dir = Path(job_path), Path(results_dir)
-    runs = {(r.mission, r.loading): r for r in load_job(job_path, declaration_dir)}
+    if not results_dir.is_dir():
+        files.fail(str(results_dir), "results folder not found")
+    configs = list(configurations or CONFIGURATIONS)
+    unknown = [c for c in configs if c not in CONFIGURATIONS]
+    if unknown:
+        files.fail("configurations", f"unknown {unknown[0]!r} (known: {', '.join(CONFIGURATIONS)})")
     summaries = sorted(results_dir.glob("*.vsum"))
     if not summaries:
-        _core.raise_input_error(str(results_dir), "no .vsum file")
-    rows = files.read_vsum(summaries[0])
-    version_22 = any((row.get("Eair [kWh]") or 0) < 0 for row in rows)
-    configs = configurations or list(CONFIGURATIONS)
+        files.fail(str(results_dir), "no .vsum file")
+    runs = {(r.mission, r.loading): r for r in load_job(job_path, declaration_dir, allow_outside_refs=allow_outside_refs)}
+    vsum = summaries[0]
+    rows = files.read_vsum(vsum)
+    for column in ("Cycle [-]",):
+        if rows and column not in rows[0]:
+            files.fail(vsum.name, f"no column {column!r}")
+    version_22 = any(isinstance(row.get("Eair [kWh]"), float) and row["Eair [kWh]"] < 0 for row in rows)
     # What differs between the VECTO versions that wrote the results: the CO2 basis (notes 4.9),
     # and 2.2's 1 Hz steps evaluate the driveline at the step's mean speed, 3.0.1 at its end
     # speed (notes 7.3; for 2.2 inferred from its results, which the mean-speed scheme matches).
     version_options = {"co2": "vecto_2.2", "step": "mean_speed"} if version_22 else {"co2": "vecto_3.0.1"}
-    compared = []
-    for row in rows:
-        if str(row.get("Status", "Success")) != "Success":
+
+    # Every input read and checked before the first simulation.
+    todo, excluded = [], []
+    for line, row in enumerate(rows, 2):
+        label = {"job": str(row.get("Job [-]", f"row {line}")), "cycle": str(row.get("Cycle [-]")),
+                 "loading_kg": row.get("Loading [kg]")}
+        problem = _result_problem(row)
+        if problem:
+            excluded.append({**label, "reason": problem})
             continue
         mission_key = _key(str(row["Cycle [-]"]).rsplit(".", 1)[0])
         candidates = [r for (m, _), r in runs.items() if _key(m) == mission_key]
         if not candidates:
-            _core.raise_input_error(f"{summaries[0].name}: Cycle", f"mission {row['Cycle [-]']!r} is not in the job's segment")
-        loading_kg = float(row["Loading [kg]"])
+            files.fail(f"{vsum.name}: row {line}, column Cycle", f"mission {str(row['Cycle [-]'])[:80]!r} is not in the job's segment")
+        loading_kg = row["Loading [kg]"]
         run = min(candidates, key=lambda r: abs(r.payload_kg - loading_kg))
+        vmod_path = _find_vmod(results_dir, job_path.stem, run.mission, run.loading)
+        if vmod_path is None:
+            excluded.append({**label, "reason": f"no .vmod for {run.mission} {run.loading} loading in {results_dir}"})
+            continue
+        frame = files.read_vmod(vmod_path)
+        todo.append((row, run, vmod_path, frame, cycle_from_vmod(frame, vmod_path)))
+    if not todo:
+        reasons = "; ".join(f"{e['cycle']} {e['loading_kg']} kg: {e['reason']}" for e in excluded[:3])
+        files.fail(str(results_dir), f"no VECTO run to compare with ({reasons or 'the .vsum has no rows'})")
+
+    compared = []
+    for row, run, vmod_path, frame, cycle in todo:
+        loading_kg = row["Loading [kg]"]
+        vehicle = json.loads(json.dumps(run.vehicle))
         if abs(run.payload_kg - loading_kg) > 1.0:
             # VECTO 2.2 caps the reference load at the full payload: simulate VECTO's mass.
-            run.vehicle["vehicle"]["max_payload_kg"] = max(run.vehicle["vehicle"]["max_payload_kg"], loading_kg)
-            run.vehicle["vehicle"]["payload_fraction"] = loading_kg / run.vehicle["vehicle"]["max_payload_kg"]
-        vmod_path = _find_vmod(results_dir, job_path.stem, run.mission, run.loading)
-        frame = files.read_vmod(vmod_path)
-        cycle = cycle_from_vmod(frame)
-        category = run.vehicle["vehicle"]["category"].replace("_", " ")
+            vehicle["vehicle"]["max_payload_kg"] = max(vehicle["vehicle"]["max_payload_kg"], loading_kg)
+            vehicle["vehicle"]["payload_fraction"] = loading_kg / vehicle["vehicle"]["max_payload_kg"]
+        category = vehicle["vehicle"]["category"].replace("_", " ")
         result = RunComparison(f"class {run.hdv_class} {category}", run.mission, run.loading,
-                               float(row["Mass [kg]"]) + loading_kg, float(row["CO2 [g/km]"]),
+                               row["Mass [kg]"] + loading_kg, row["CO2 [g/km]"],
                                vecto_energy_kwh=_vecto_energy(row, version_22),
-                               vecto_distance_km=float(row["distance [km]"]), vmod=frame)
+                               vecto_distance_km=row["distance [km]"],
+                               vecto_trace_distance_km=float(cycle["road_distance_m"][-1]) / 1000, vmod=frame)
         step_s = _column(frame, "dt", vmod_path, required=False)
         step_s = np.ones(len(frame)) if step_s is None else step_s
         for column, term in MODAL_TERMS.items():
@@ -222,22 +435,32 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None) ->
             model, options = CONFIGURATIONS[c]
             if model == "vecto":
                 options = {**options, **version_options}
-            sim = simulate(run.vehicle, cycle, whtc_weights=run.whtc_weights, model=model, model_options=options)
+            road_run = simulate_on_road(vehicle, cycle, whtc_weights=run.whtc_weights, model=model, model_options=options)
+            sim = road_run.result
             energy = sim.summary["energy_kwh"]
-            # Grams over VECTO's distance: VECTO's .vsum distance follows the cycle's positions,
-            # which run 0.01-0.05 % ahead of the distance its own speed trace drives (its log's
-            # "distance diverges"); the same km isolates the model from that bookkeeping.
-            result.co2_g_per_km[c] = sim.summary["co2_g"] / result.vecto_distance_km
+            result.co2_g[c] = sim.summary["co2_g"]
             result.distance_km[c] = sim.summary["distance_km"]
+            result.co2_g_per_km[c] = sim.summary["co2_g"] / sim.summary["distance_km"]
+            result.co2_g_per_vecto_km[c] = sim.summary["co2_g"] / result.vecto_distance_km
+            steps = sim.steps
+            deficit = (steps["target_speed_kmh"] - steps["speed_kmh"]).to_numpy()
+            low = deficit > REDUCED_SPEED_TOLERANCE_KMH
+            result.reduced_speed_time_s[c] = float(steps["step_duration_s"].to_numpy()[low].sum())
+            result.reduced_speed_steps[c] = int(low.sum())
+            result.core_reduced_speed_steps[c] = int(sim.summary["reduced_speed"]["steps"])
+            result.max_speed_deficit_kmh[c] = float(max(0.0, deficit.max()))
+            result.road_iterations[c] = road_run.iterations
+            result.road_position_residual_m[c] = road_run.position_residual_m
             result.energy_kwh[c] = {col: sum(energy[t] for t in terms) for col, terms in ENERGY_TERMS.items()
                                     if col in result.vecto_energy_kwh}
             for column, term in MODAL_TERMS.items():
                 key = f"{column.split(' [')[0]} (vmod) [kWh]"
                 if key in result.vecto_energy_kwh:
                     result.energy_kwh[c][key] = energy[term]
-            result.steps[c] = sim.steps
+            result.steps[c] = steps
         compared.append(result)
-    return Comparison(job_path.name, "2.2" if version_22 else "3.0.1", compared)
+    return Comparison(job_path.name, "2.2" if version_22 else "3.0.1", compared, excluded)
+
 
 
 def plot(comparison: Comparison, out_dir) -> list[Path]:
@@ -245,7 +468,7 @@ def plot(comparison: Comparison, out_dir) -> list[Path]:
     try:
         import matplotlib
     except ImportError:
-        _core.raise_input_error("plots", "need matplotlib (pip install matplotlib), or pass --no-plots")
+        files.fail("plots", "need matplotlib (pip install matplotlib), or pass --no-plots")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

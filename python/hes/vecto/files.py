@@ -27,25 +27,74 @@ RETARDER_TYPES = ("Primary", "Secondary", "LossesIncludedInTransmission")
 VDRI_KEYS = ("s", "t", "v", "grad", "stop", "n", "gear", "Padd", "vair_res", "vair_beta", "Me", "Pe")
 
 
+# Messages are one line of printable ASCII: user text is escaped and cut (a 5 MB cell must not
+# become a 5 MB error line). Input files are limited in size (the largest VECTO file HES reads,
+# a Long Haul .vmod of 3.0.1, is about 4 MB).
+FIELD_LIMIT, REASON_LIMIT, SHOW_LIMIT = 200, 300, 60
+MAX_FILE_BYTES = 64 * 1024 * 1024
+
+
+def _one_line(text: str, limit: int) -> str:
+    text = "".join(c if c.isprintable() and c.isascii() else ascii(c)[1:-1] for c in str(text))
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def show(value, limit: int = SHOW_LIMIT) -> str:
+    """User text quoted for a message: escaped to ASCII and cut to `limit` characters."""
+    full = str(value)
+    text = _one_line(full[:2 * limit], 10 * limit)
+    return f"'{text}'" if len(text) <= limit else f"'{text[:limit]}...' ({len(full)} characters)"
+
+
 def fail(field_name: str, reason: str) -> NoReturn:
-    """Raise hes.InputError (the one error type of HES)."""
-    _core.raise_input_error(field_name, reason)
+    """Raise hes.InputError (the one error type of HES): one line, ASCII, cut."""
+    _core.raise_input_error(_one_line(field_name, FIELD_LIMIT), _one_line(reason, REASON_LIMIT))
     raise AssertionError("unreachable")  # raise_input_error always raises
 
 
 def file_name(path) -> str:
-    return Path(path).name
+    return _one_line(Path(path).name, 120)
 
 
-def _read_text(path) -> str:
+_BOMS = ((b"\xef\xbb\xbf", "utf-8"), (b"\xff\xfe\x00\x00", "utf-32-le"), (b"\x00\x00\xfe\xff", "utf-32-be"),
+         (b"\xff\xfe", "utf-16-le"), (b"\xfe\xff", "utf-16-be"))
+
+
+def _read_text(path, ansi: bool = True) -> str:
+    """A VECTO file as text: UTF-8 (with or without BOM), UTF-16/32 with a BOM; with `ansi`
+    (CSV tables), text that is not UTF-8 is read as Latin-1, as VECTO's ANSI tables are
+    (VACC/Truck.vacc writes "m/s\u00b2" so). NUL bytes mark a binary file: refused."""
+    name = file_name(path)
     try:
-        raw = Path(path).read_bytes()
+        p = Path(path)
+        if not p.is_file():
+            fail(name, "not a regular file" if p.exists() else "file not found")
+        with open(p, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except (OSError, ValueError) as e:  # ValueError: NUL in the name
-        fail(file_name(path), f"cannot read file ({getattr(e, 'strerror', None) or e})")
-    try:
-        return raw.decode("utf-8-sig")  # VECTO writes a UTF-8 BOM
-    except UnicodeDecodeError:
-        return raw.decode("latin-1")  # some tables are ANSI (VACC/Truck.vacc header "m/s²")
+        fail(name, f"cannot read file ({getattr(e, 'strerror', None) or e})")
+    if len(raw) > MAX_FILE_BYTES:
+        fail(name, f"larger than {MAX_FILE_BYTES // (1024 * 1024)} MB: not a VECTO file HES reads")
+    for bom, encoding in _BOMS:
+        if raw.startswith(bom):
+            try:
+                text = raw[len(bom):].decode(encoding)
+            except UnicodeDecodeError as e:
+                fail(name, f"starts with a {encoding.upper()} byte-order mark but is not {encoding.upper()} text (byte {e.start + len(bom)})")
+            break
+    else:
+        nul = raw.find(b"\0")
+        if nul >= 0:
+            fail(name, f"binary data (a NUL byte at offset {nul}), not a text file (UTF-16 needs a byte-order mark)")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as e:
+            if not ansi:
+                fail(name, f"not UTF-8 text (byte 0x{raw[e.start]:02X} at offset {e.start})")
+            text = raw.decode("latin-1")
+    if "\0" in text:
+        fail(name, "binary data (a NUL character), not a text file")
+    return text
 
 
 def _is_number(value) -> bool:
@@ -57,14 +106,41 @@ def _is_number(value) -> bool:
 def read_json(path) -> dict:
     """The whole JSON object of a .vecto/.vveh/.veng/.vgbx file (BOM tolerated)."""
     try:
-        doc = json.loads(_read_text(path))
+        doc = json.loads(_read_text(path, ansi=False), object_pairs_hook=_unique_keys)
+    except _DuplicateKey as e:
+        fail(f"{file_name(path)}: {e.args[0]}", "appears twice in the same object")
     except json.JSONDecodeError as e:
         fail(file_name(path), f"not valid JSON ({e.msg} at line {e.lineno}, column {e.colno})")
     except (RecursionError, ValueError) as e:
         fail(file_name(path), f"not valid JSON ({e})")
     if not isinstance(doc, dict):
         fail(file_name(path), "not a JSON object")
+    _check_finite(doc, path, "")
     return doc
+
+
+class _DuplicateKey(Exception):
+    pass
+
+
+def _unique_keys(pairs):
+    keys = [k for k, _ in pairs]
+    if len(set(keys)) != len(keys):
+        raise _DuplicateKey(next(k for k in keys if keys.count(k) > 1))
+    return dict(pairs)
+
+
+def _check_finite(value, path, where: str) -> None:
+    """NaN, Infinity and numbers beyond a double (1e400), which Python's JSON reader accepts,
+    are refused wherever they stand, naming their JSON path."""
+    if isinstance(value, float) and not math.isfinite(value):
+        fail(f"{file_name(path)}: {where or '(top)'}", f"must be a finite number, got {value}")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_finite(v, path, f"{where}.{k}" if where else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_finite(v, path, f"{where}[{i}]")
 
 
 def body(doc: dict, path) -> dict:
@@ -93,7 +169,7 @@ def json_value(obj: dict, key: str, path, where: str, kind: str = "number", defa
     ok = {"number": _is_number(value), "string": isinstance(value, str), "bool": isinstance(value, bool),
           "list": isinstance(value, list), "object": isinstance(value, dict)}[kind]
     if not ok:
-        fail(label, f"must be a {kind}, got {json.dumps(value)[:40]}")
+        fail(label, f"must be a {kind}, got {show(json.dumps(value), 40)}")
     return float(value) if kind == "number" else value
 
 
@@ -183,7 +259,7 @@ def read_table(path) -> Table:
         for j, cell in enumerate(cells):
             if cell:
                 if not _NUMBER.match(cell):
-                    fail(f"{file_name(path)}: row {number}, column {columns[j] or j + 1}", f"not a number: {cell!r}")
+                    fail(f"{file_name(path)}: row {number}, column {columns[j] or j + 1}", f"not a number: {show(cell)}")
                 data[i, j] = float(cell)
     return Table(path, columns, data, [number for number, _ in rows])
 
@@ -273,7 +349,7 @@ def read_vmod(path) -> pd.DataFrame:
         values = pd.to_numeric(raw[j].where(~raw[j].isin(["", "-"])), errors="coerce")
         bad = np.flatnonzero(values.isna().to_numpy() & ~raw[j].isin(["", "-"]).to_numpy())
         if bad.size:
-            fail(f"{file_name(path)}: row {rows[bad[0]][0]}, column {name}", f"not a number: {raw[j].iloc[bad[0]]!r}")
+            fail(f"{file_name(path)}: row {rows[bad[0]][0]}, column {name}", f"not a number: {show(raw[j].iloc[bad[0]])}")
         frame[j] = values.astype(float)
     frame.columns = header
     return frame
@@ -285,25 +361,60 @@ def is_no_file(ref) -> bool:
     return isinstance(ref, str) and ref.strip().casefold() in _NO_FILE
 
 
-def resolve(ref, relative_to, field_name: str = "file reference") -> Path:
+def resolve(ref, relative_to, field_name: str = "file reference", roots=None) -> Path:
     """A file named inside `relative_to`: Windows '\\' -> '/', relative to that file's folder.
-    Windows file names are case-insensitive, so a case-only mismatch is accepted."""
+    Windows file names are case-insensitive, so a case-only mismatch is accepted. With `roots`
+    (folders), a reference whose file (symbolic links followed) lies outside all of them is
+    refused before it is opened."""
     label = f"{file_name(relative_to)}: {field_name}"
     if not isinstance(ref, str) or is_no_file(ref):
         fail(label, f"no file given ({json.dumps(ref)[:40]})")
+    if "\0" in ref:
+        fail(label, f"NUL character in the file name {show(ref)}")
     path = Path(ref.strip().replace("\\", "/"))
     if not path.is_absolute():
         path = Path(relative_to).parent / path
+
+    def inside(p: Path) -> None:
+        if roots is None:
+            return
+        try:
+            real = p.resolve()
+        except (OSError, RuntimeError, ValueError):
+            fail(label, f"cannot resolve the referenced path {show(ref)}")
+        if not any(real == root or real.is_relative_to(root) for root in roots):
+            fail(label, f"reference {show(ref)} leads outside the job's folder"
+                        f"{' and the declaration folder' if len(roots) > 1 else ''} (pass --allow-outside-refs, "
+                        f"Python allow_outside_refs=True, to follow it)")
+
+    inside(path)
     try:
         if path.is_file():
             return path
         if path.parent.is_dir():
             for candidate in sorted(path.parent.iterdir()):
                 if candidate.name.casefold() == path.name.casefold() and candidate.is_file():
+                    inside(candidate)
                     return candidate
     except (OSError, ValueError):  # e.g. a name too long for the file system
         pass
-    fail(label, f"referenced file not found: {ref}")
+    fail(label, f"referenced file not found: {show(ref)}")
+
+
+def reference_roots(job_path, declaration_dir=None, allow_outside_refs: bool = False):
+    """The folders a job's references must stay in: the job's folder and the declaration
+    folder; None (no limit) with allow_outside_refs."""
+    if allow_outside_refs:
+        return None
+    roots = []
+    for folder in (Path(job_path).parent, declaration_dir):
+        if folder is None:
+            continue
+        try:
+            roots.append(Path(folder).resolve())
+        except (OSError, RuntimeError, ValueError):
+            fail(str(folder), "cannot resolve the folder")
+    return roots
 
 
 @dataclass
@@ -372,7 +483,7 @@ def _check_vehicle(vehicle: dict, path: Path) -> None:
                 fail(f"{file_name(path)}: {where}.{key}", "must be > 0")
 
 
-def _retarder(vehicle: dict, path: Path, files: Dict[str, Path]) -> Optional[dict]:
+def _retarder(vehicle: dict, path: Path, files: Dict[str, Path], roots=None) -> Optional[dict]:
     spec = vehicle.get("Retarder")
     if spec is None:
         return None
@@ -386,19 +497,21 @@ def _retarder(vehicle: dict, path: Path, files: Dict[str, Path]) -> Optional[dic
     ratio = json_value(spec, "Ratio", path, "Body.Retarder", default=1.0)
     loss_map = None
     if kind != "LossesIncludedInTransmission":
-        files["retarder loss map"] = resolve(spec.get("File"), path, "Body.Retarder.File")
+        files["retarder loss map"] = resolve(spec.get("File"), path, "Body.Retarder.File", roots)
         loss_map = read_vrlm(files["retarder loss map"])
     return {"type": kind, "ratio": ratio, "loss_map": loss_map}
 
 
-def read_job(path) -> VectoJob:
-    """Read a .vecto job and everything it references (notes 1.2-1.9)."""
+def read_job(path, *, allow_outside_refs: bool = False, declaration_dir=None) -> VectoJob:
+    """Read a .vecto job and everything it references (notes 1.2-1.9). References must stay in
+    the job's folder (or `declaration_dir`) unless allow_outside_refs."""
     path = Path(path)
+    roots = reference_roots(path, declaration_dir, allow_outside_refs)
     files = {"job": path}
     job = _load_body(path, "job")
     parts = {}
     for role, key in (("vehicle", "VehicleFile"), ("engine", "EngineFile"), ("gearbox", "GearboxFile")):
-        files[role] = resolve(json_value(job, key, path, "Body", "string"), path, f"Body.{key}")
+        files[role] = resolve(json_value(job, key, path, "Body", "string"), path, f"Body.{key}", roots)
         parts[role] = _load_body(files[role], role)
     vehicle, engine, gearbox = parts["vehicle"], parts["engine"], parts["gearbox"]
     _check_vehicle(vehicle, files["vehicle"])
@@ -406,7 +519,7 @@ def read_job(path) -> VectoJob:
     for key in ("Displacement", "IdlingSpeed", "WHTC-Urban", "WHTC-Rural", "WHTC-Motorway"):
         json_value(engine, key, files["engine"], "Body")
     for role, key, reader in (("full load", "FullLoadCurve", read_vfld), ("fuel map", "FuelMap", read_vmap)):
-        files[role] = resolve(json_value(engine, key, files["engine"], "Body", "string"), files["engine"], f"Body.{key}")
+        files[role] = resolve(json_value(engine, key, files["engine"], "Body", "string"), files["engine"], f"Body.{key}", roots)
         parts[role] = reader(files[role])
 
     gbx = files["gearbox"]
@@ -428,18 +541,18 @@ def read_job(path) -> VectoJob:
                 fail(f"{file_name(gbx)}: {where}.LossMap", f"efficiency {efficiency} must be in (0, 1]")
             loss_map = {"efficiency": efficiency}
         else:
-            files[role] = resolve(gear.get("LossMap"), gbx, f"{where}.LossMap")
+            files[role] = resolve(gear.get("LossMap"), gbx, f"{where}.LossMap", roots)
             loss_map = read_vtlm(files[role])
         curve = gear.get("FullLoadCurve")
         if i > 0 and curve is not None and not is_no_file(curve):
-            files[f"gear {i} full load"] = resolve(curve, gbx, f"{where}.FullLoadCurve")
+            files[f"gear {i} full load"] = resolve(curve, gbx, f"{where}.FullLoadCurve", roots)
             full_loads.append(read_vfld(files[f"gear {i} full load"]))
         elif i > 0:
             full_loads.append(None)
         ratios.append(ratio)
         loss_maps.append(loss_map)
 
-    retarder = _retarder(vehicle, files["vehicle"], files)
+    retarder = _retarder(vehicle, files["vehicle"], files, roots)
     return VectoJob(path=path, job=job, vehicle=vehicle, engine=engine, gearbox=gearbox,
                     full_load=parts["full load"], fuel_map=parts["fuel map"], gear_ratios=ratios[1:],
                     gear_loss_maps=loss_maps[1:], gear_full_loads=full_loads, axle_ratio=ratios[0],

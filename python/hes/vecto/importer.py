@@ -76,20 +76,21 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def load_job(job_path, declaration_dir=None) -> list[ImportedRun]:
+def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False) -> list[ImportedRun]:
     """Every (mission, loading) run the job implies, as native vehicles (dicts). The VECTO
     declaration folder (segment table, wheels, aux tables) is `declaration_dir`, else the
-    environment variable HES_VECTO_DECLARATION."""
+    environment variable HES_VECTO_DECLARATION. The job's references must stay inside its
+    folder or the declaration folder unless allow_outside_refs."""
     declaration_dir = declaration_dir or os.environ.get("HES_VECTO_DECLARATION")
     if not declaration_dir:
-        _core.raise_input_error("declaration", "a VECTO declaration folder is needed (segment table, wheels, aux tables): "
+        files.fail("declaration", "a VECTO declaration folder is needed (segment table, wheels, aux tables): "
                                                "pass it or set HES_VECTO_DECLARATION")
-    job = files.read_job(job_path)
+    job = files.read_job(job_path, allow_outside_refs=allow_outside_refs, declaration_dir=declaration_dir)
     tables = decl.Declaration(declaration_dir)
     veh, eng = job.vehicle, job.engine
     category = veh["VehCat"]
     if category not in CATEGORIES:
-        _core.raise_input_error(f"{files.file_name(job.files['vehicle'])}: Body.VehCat", f"unsupported category {category!r}")
+        files.fail(f"{files.file_name(job.files['vehicle'])}: Body.VehCat", f"unsupported category {category!r}")
     axle_config = veh["AxleConfig"]
     axles = axle_config["Axles"]
     gvw_kg = float(veh["MassMax"]) * 1000.0

@@ -38,12 +38,16 @@ def _parser() -> argparse.ArgumentParser:
     imp.add_argument("--declaration", default=None,
                      help="VECTO declaration folder (segment table, wheels, aux tables); default $HES_VECTO_DECLARATION")
     imp.add_argument("--out", required=True, help="directory for the vehicle files")
+    imp.add_argument("--allow-outside-refs", action="store_true",
+                     help="follow file references that lead outside the job's folder and the declaration folder")
     cmp_ = vsub.add_parser("compare", help="simulate VECTO's runs (speed, grade, gears from .vmod) and compare")
     cmp_.add_argument("job", help="VECTO job file (.vecto)")
     cmp_.add_argument("--results", required=True, help="folder with VECTO's .vsum and .vmod files for the job")
     cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
+    cmp_.add_argument("--allow-outside-refs", action="store_true",
+                      help="follow file references that lead outside the job's folder and the declaration folder")
     for module in _command_modules().values():
         module.add_parser(sub)
     return p
@@ -57,20 +61,31 @@ def _command_modules():
 
 
 def _vecto(args) -> int:
+    """Exit codes: 0 ok, 2 bad input (one line naming the VECTO file and field), 4 an output
+    could not be written."""
     from . import vecto
 
-    if args.vecto_command == "import":
-        runs = vecto.load_job(args.job, args.declaration)
-        for path, run in zip(vecto.write_imported(runs, args.out), runs):
-            sys.stdout.write(f"{path}  class {run.hdv_class}, {run.mission}, {run.loading} loading "
-                             f"{run.payload_kg:.2f} kg\n")
-        return 0
-    if args.vecto_command == "compare":
-        comparison = vecto.compare.compare(args.job, args.results, args.declaration)
-        sys.stdout.write(comparison.table())
-        if args.out:
-            vecto.compare.write_report(comparison, args.out, plots=not args.no_plots)
-        return 0
+    try:
+        if args.vecto_command == "import":
+            vecto.files.check_out_dir(args.out)  # before any work
+            runs = vecto.load_job(args.job, args.declaration, allow_outside_refs=args.allow_outside_refs)
+            for path, run in zip(vecto.write_imported(runs, args.out), runs):
+                sys.stdout.write(f"{path}  class {run.hdv_class}, {run.mission}, {run.loading} loading "
+                                 f"{run.payload_kg:.2f} kg\n")
+            return 0
+        if args.vecto_command == "compare":
+            if args.out:
+                vecto.files.check_out_dir(args.out)
+            comparison = vecto.compare.compare(args.job, args.results, args.declaration,
+                                               allow_outside_refs=args.allow_outside_refs)
+            sys.stdout.write(comparison.table())
+            if args.out:
+                vecto.compare.write_report(comparison, args.out, plots=not args.no_plots)
+            return 0
+    except OSError as e:  # writing an output failed (disk full, permissions): not bad input
+        where = getattr(e, "filename", None) or args.out
+        sys.stderr.write(f"hes: error: cannot write {vecto.files.show(where, 200)} ({e.strerror or e})\n")
+        return 4
     _parser().parse_args(["vecto", "--help"])
     return 2
 

@@ -472,7 +472,7 @@ def plot(comparison: Comparison, out_dir) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = Path(out_dir)
+    out = files.check_out_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for r in comparison.runs:
@@ -502,7 +502,7 @@ def plot(comparison: Comparison, out_dir) -> list[Path]:
 
 
 def write_report(comparison: Comparison, out_dir, plots: bool = True) -> list[Path]:
-    out = Path(out_dir)
+    out = files.check_out_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "comparison.md").write_text(comparison.table())
     (out / "comparison.json").write_text(json.dumps(comparison.to_dict(), indent=1) + "\n")

@@ -18,7 +18,8 @@ import pandas as pd
 
 from .. import _core
 
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")  # no nan/inf/1_000
+_NUMBER_TEXT = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"  # no nan/inf/1_000/hex
+_NUMBER = re.compile(_NUMBER_TEXT + r"\Z")
 _NO_FILE = {"", "-", "<nofile>"}
 # 3.0.1 accepts only these JSON file versions (notes 1.1)
 FILE_VERSIONS = {"job": 2, "vehicle": 7, "engine": 3, "gearbox": 5}
@@ -95,6 +96,27 @@ def _read_text(path, ansi: bool = True) -> str:
     if "\0" in text:
         fail(name, "binary data (a NUL character), not a text file")
     return text
+
+
+def check_out_dir(out) -> Path:
+    """An output folder: refused (hes.InputError) when it names an existing file."""
+    out = Path(out)
+    if str(out) == "":
+        fail("--out", "empty path")
+    if out.exists() and not out.is_dir():
+        fail("--out", f"{show(out, 200)} is an existing file, not a folder")
+    return out
+
+
+def check_not_input(path: Path, inputs) -> None:
+    """Refused when an output would replace one of `inputs` (no output is an input of its run)."""
+    try:
+        target = Path(path).resolve()
+        clash = any(target == Path(p).resolve() for p in inputs)
+    except (OSError, RuntimeError):
+        clash = False
+    if clash:
+        fail("--out", f"{show(path, 200)} is an input of this run; choose another output folder")
 
 
 def _is_number(value) -> bool:
@@ -260,7 +282,10 @@ def read_table(path) -> Table:
             if cell:
                 if not _NUMBER.match(cell):
                     fail(f"{file_name(path)}: row {number}, column {columns[j] or j + 1}", f"not a number: {show(cell)}")
-                data[i, j] = float(cell)
+                value = float(cell)
+                if not math.isfinite(value):
+                    fail(f"{file_name(path)}: row {number}, column {columns[j] or j + 1}", f"number out of range: {show(cell)}")
+                data[i, j] = value
     return Table(path, columns, data, [number for number, _ in rows])
 
 
@@ -346,8 +371,10 @@ def read_vmod(path) -> pd.DataFrame:
     raw = pd.DataFrame([cells for _, cells in rows], columns=range(len(header)))
     frame = pd.DataFrame(index=raw.index)
     for j, name in enumerate(header):
-        values = pd.to_numeric(raw[j].where(~raw[j].isin(["", "-"])), errors="coerce")
-        bad = np.flatnonzero(values.isna().to_numpy() & ~raw[j].isin(["", "-"]).to_numpy())
+        given = ~raw[j].isin(["", "-"]).to_numpy()
+        numeric = raw[j].str.fullmatch(_NUMBER_TEXT).fillna(False).to_numpy(dtype=bool)
+        values = pd.to_numeric(raw[j].where(given & numeric), errors="coerce")
+        bad = np.flatnonzero(given & ~(numeric & np.isfinite(values.to_numpy(dtype=float, na_value=np.nan))))
         if bad.size:
             fail(f"{file_name(path)}: row {rows[bad[0]][0]}, column {name}", f"not a number: {show(raw[j].iloc[bad[0]])}")
         frame[j] = values.astype(float)

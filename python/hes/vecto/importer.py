@@ -87,6 +87,15 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
                                                "pass it or set HES_VECTO_DECLARATION")
     job = files.read_job(job_path, allow_outside_refs=allow_outside_refs, declaration_dir=declaration_dir)
     tables = decl.Declaration(declaration_dir)
+    try:
+        return _runs(job, job_path, tables)
+    except _core.InputError as e:  # the declaration tables name vehicle fields "vehicle: X"
+        if e.field.startswith("vehicle: "):
+            files.fail(f"{files.file_name(job.files['vehicle'])}: Body.{e.field[len('vehicle: '):]}", e.reason)
+        raise
+
+
+def _runs(job, job_path, tables) -> list[ImportedRun]:
     veh, eng = job.vehicle, job.engine
     category = veh["VehCat"]
     if category not in CATEGORIES:
@@ -100,6 +109,11 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
     rdyn_m = tables.dynamic_radius_m(powered["Wheels"], veh["Rim"])
     technologies = decl.aux_technologies(job.job)
     sources = {str(p): _digest(p) for p in job.all_files()}
+    inertia = files.json_value(eng, "Inertia", job.files["engine"], "Body", default=0.0)
+    inertia = inertia or 1.71 + 0.27 * float(eng["Displacement"]) / 1000
+    if veh.get("CdA2") is not None:
+        files.json_value(veh, "CdA2", job.files["vehicle"], "Body")
+    model_name = eng.get("ModelName") if isinstance(eng.get("ModelName"), str) and eng.get("ModelName").strip() else None
 
     runs = []
     for mission in segment.missions:
@@ -126,7 +140,7 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
             vehicle = {
                 "format": "hes-vehicle",
                 "format_version": 1,
-                "name": f"{eng.get('ModelName') or Path(job_path).stem} / {mission.name} / {loading} loading",
+                "name": f"{(model_name or Path(job_path).stem)[:200]} / {mission.name} / {loading} loading",
                 "description": f"Imported from VECTO job {Path(job_path).name}: HDV class {segment.hdv_class}, "
                                f"mission {mission.name}, {loading} loading ({payload:.2f} kg)",
                 "source": {"vecto_job": str(job_path), "hdv_class": str(segment.hdv_class), "mission": mission.name,
@@ -148,7 +162,7 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
                     "fuel": "diesel",
                     "displacement_cm3": float(eng["Displacement"]),
                     "idle_speed_rpm": float(eng["IdlingSpeed"]),
-                    "inertia_kgm2": float(eng.get("Inertia") or 1.71 + 0.27 * float(eng["Displacement"]) / 1000),
+                    "inertia_kgm2": inertia,
                     "full_load_curve": {k: [float(x) for x in job.full_load[k]]
                                         for k in ("speed_rpm", "full_load_torque_nm", "drag_torque_nm")},
                     "fuel_map": _rows(job.fuel_map, "speed_rpm", "torque_nm", "fuel_g_per_h"),
@@ -165,11 +179,54 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
                 "retarder": _retarder(job.retarder),
                 "auxiliaries": {"power_w": aux["total"]},
             }
-            _accept_vecto_coverage(vehicle, notes)
+            try:
+                _accept_vecto_coverage(vehicle, notes)
+            except _core.InputError as e:  # name the VECTO file and field the value came from
+                files.fail(_vecto_field(e.field, job), f"{e.reason} (checked as HES {e.field})")
             vehicle["source"]["import_notes"] = notes
             runs.append(ImportedRun(mission.name, loading, payload, vehicle, tuple(tables.whtc_weights(mission)),
                                     mission.cycle_path, segment.hdv_class, sources))
     return runs
+
+
+def _vecto_field(native: str, job) -> str:
+    """The VECTO file (and JSON field) a value of the imported native vehicle came from."""
+    def name(role, key=None):
+        path = job.files.get(role)
+        label = files.file_name(path) if path else role
+        return f"{label}: {key}" if key else label
+
+    engine_keys = {"displacement_cm3": "Body.Displacement", "idle_speed_rpm": "Body.IdlingSpeed",
+                   "inertia_kgm2": "Body.Inertia", "whtc_correction.urban": "Body.WHTC-Urban",
+                   "whtc_correction.rural": "Body.WHTC-Rural", "whtc_correction.motorway": "Body.WHTC-Motorway"}
+    vehicle_keys = {"curb_mass_kg": "Body.CurbWeight", "cda_m2": "Body.CdA", "max_payload_kg": "Body.MassMax",
+                    "payload_fraction": "Body.MassMax", "tyre_dynamic_radius_m": "Body.AxleConfig.Axles[1].Wheels and Body.Rim",
+                    "wheels_inertia_kgm2": "Body.AxleConfig.Axles[].Wheels", "rolling_resistance_coefficient": "Body.AxleConfig.Axles[].RRCISO"}
+    if native.startswith("engine.full_load_curve"):
+        return name("full load")
+    if native.startswith("engine.fuel_map"):
+        return name("fuel map")
+    for key, where in engine_keys.items():
+        if native.startswith("engine." + key):
+            return name("engine", where)
+    for key, where in vehicle_keys.items():
+        if native.startswith("vehicle." + key):
+            return name("vehicle", where)
+    if native.startswith("vehicle.axles["):
+        return name("vehicle", "Body.AxleConfig.Axles[" + native[len("vehicle.axles["):].split("]")[0] + "]")
+    if native.startswith("gearbox.gears["):
+        i = int(native[len("gearbox.gears["):].split("]")[0]) if native[len("gearbox.gears["):].split("]")[0].isdigit() else None
+        if i is not None and ".loss_map" in native and f"gear {i + 1} loss map" in job.files:
+            return name(f"gear {i + 1} loss map")
+        if i is not None:
+            return name("gearbox", f"Body.Gears[{i + 1}]")
+    if native.startswith("final_drive.loss_map") and "axle loss map" in job.files:
+        return name("axle loss map")
+    if native.startswith("final_drive") or native.startswith("gearbox"):
+        return name("gearbox", "Body.Gears[0]" if native.startswith("final_drive") else "Body.Gears")
+    if native.startswith("retarder") and "retarder loss map" in job.files:
+        return name("retarder loss map")
+    return f"{files.file_name(job.path)} (imported vehicle)"
 
 
 def _map_at(vehicle: dict, field: str):
@@ -214,13 +271,15 @@ def _retarder(retarder) -> dict:
 
 def write_imported(runs: list[ImportedRun], out_dir) -> list[Path]:
     """Writes <out>/<mission>_<loading>.json for each run; each file is validated by the core."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
+    out = files.check_out_dir(out_dir)
+    inputs = [p for run in runs for p in run.sources]
+    texts = []
     for run in runs:
         text = json.dumps(run.vehicle, indent=1) + "\n"
         _core.load_vehicle_json(text)  # the core's validation, before anything is written
-        path = out / f"{run.name}.json"
+        files.check_not_input(out / f"{run.name}.json", inputs)
+        texts.append((out / f"{run.name}.json", text))
+    out.mkdir(parents=True, exist_ok=True)
+    for path, text in texts:
         path.write_text(text)
-        written.append(path)
-    return written
+    return [path for path, _ in texts]

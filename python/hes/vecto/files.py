@@ -18,7 +18,8 @@ import pandas as pd
 
 from .. import _core
 
-_NUMBER_TEXT = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"  # no nan/inf/1_000/hex
+# no nan/inf/1_000/hex; unambiguous, so a long cell is matched in linear time
+_NUMBER_TEXT = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
 _NUMBER = re.compile(_NUMBER_TEXT + r"\Z")
 _NO_FILE = {"", "-", "<nofile>"}
 # 3.0.1 accepts only these JSON file versions (notes 1.1)
@@ -81,7 +82,9 @@ def _read_text(path, ansi: bool = True) -> str:
             try:
                 text = raw[len(bom):].decode(encoding)
             except UnicodeDecodeError as e:
-                fail(name, f"starts with a {encoding.upper()} byte-order mark but is not {encoding.upper()} text (byte {e.start + len(bom)})")
+                at = e.start + len(bom)
+                fail(name, f"not {encoding.upper()} text (byte 0x{raw[at]:02X} at offset {at}), though it starts with "
+                           f"a {encoding.upper()} byte-order mark")
             break
     else:
         nul = raw.find(b"\0")
@@ -127,8 +130,9 @@ def _is_number(value) -> bool:
 
 def read_json(path) -> dict:
     """The whole JSON object of a .vecto/.vveh/.veng/.vgbx file (BOM tolerated)."""
+    text = _read_text(path, ansi=False)
     try:
-        doc = json.loads(_read_text(path, ansi=False), object_pairs_hook=_unique_keys)
+        doc = json.loads(text, object_pairs_hook=_unique_keys)
     except _DuplicateKey as e:
         fail(f"{file_name(path)}: {e.args[0]}", "appears twice in the same object")
     except json.JSONDecodeError as e:
@@ -416,16 +420,24 @@ def resolve(ref, relative_to, field_name: str = "file reference", roots=None) ->
 
     inside(path)
     try:
-        if path.is_file():
-            return path
+        is_file, exists = path.is_file(), path.exists()
+    except (OSError, ValueError):  # e.g. a name too long for the file system
+        is_file = exists = False
+    if is_file:
+        return path
+    if exists:
+        fail(label, f"{show(ref)} is not a regular file")
+    found = None
+    try:
         if path.parent.is_dir():
-            for candidate in sorted(path.parent.iterdir()):
-                if candidate.name.casefold() == path.name.casefold() and candidate.is_file():
-                    inside(candidate)
-                    return candidate
+            found = next((c for c in sorted(path.parent.iterdir())
+                          if c.name.casefold() == path.name.casefold() and c.is_file()), None)
     except (OSError, ValueError):  # e.g. a name too long for the file system
         pass
-    fail(label, f"referenced file not found: {show(ref)}")
+    if found is None:
+        fail(label, f"referenced file not found: {show(ref)}")
+    inside(found)  # a link that leads outside
+    return found
 
 
 def reference_roots(job_path, declaration_dir=None, allow_outside_refs: bool = False):

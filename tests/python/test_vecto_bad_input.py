@@ -99,6 +99,9 @@ CASES = [
      "my engine.veng: Body.FuelMap", "leads outside the job's folder"),
     ("ref-absolute", {"job": {"VehicleFile": "/etc/passwd"}}, None, "small job.vecto: Body.VehicleFile",
      "leads outside the job's folder"),
+    ("ref-symlink-out-of-the-folder", {}, lambda f: (shutil.move(f / "truck.vveh", f.parent / "elsewhere.vveh"),
+                                                     (f / "truck.vveh").symlink_to(f.parent / "elsewhere.vveh")),
+     "small job.vecto: Body.VehicleFile", "leads outside the job's folder"),
     ("ref-nul-character", {"job": {"GearboxFile": "box\u0000.vgbx"}}, None, "small job.vecto: Body.GearboxFile",
      "NUL character"),
     ("ref-long-name", {"engine": {"FullLoadCurve": "x" * 5000 + ".vfld"}}, None, "my engine.veng: Body.FullLoadCurve",
@@ -200,6 +203,13 @@ def test_a_declaration_vacc_with_nan(tmp_path):
     assert caught.value.field == "Truck.vacc: row 3, column acc" and "not a number: 'nan'" in caught.value.reason
 
 
+def test_a_device_is_not_read_even_when_outside_refs_are_allowed(tmp_path):
+    job = small_job(tmp_path / "job", job={"VehicleFile": "/dev/zero"})
+    with pytest.raises(hes.InputError) as caught:
+        load_job(job, declaration_arg(tmp_path), allow_outside_refs=True)
+    assert caught.value.field == "small job.vecto: Body.VehicleFile" and "is not a regular file" in caught.value.reason
+
+
 def test_vdri_with_inf_and_missing_value(tmp_path):
     with pytest.raises(hes.InputError) as caught:
         files.read_vdri(write(tmp_path / "a.vdri", "<s>,<v>,<grad>\n0,0,0\n10,inf,0\n"))
@@ -232,7 +242,7 @@ VMOD_HEAD = "time [s],dt [s],dist [m],v_act [km/h],acc [m/s^2],grad [%],Gear [-]
     ("vsum-unknown-mission", VSUM_HEAD + "0-0,j,Moon.vdri,Success,1,700,14500,0\n", None,
      "small.vsum: row 2, column Cycle", "mission 'Moon.vdri' is not in the job's segment"),
     ("vsum-only-aborted", VSUM_HEAD + "0-0,j,LongHaul.vdri,Aborted,,,14500,0\n", None, "results",
-     "no VECTO run to compare with (LongHaul.vdri 0.0 kg: VECTO status 'Aborted')"),
+     "no VECTO run to compare with (1 excluded, the first LongHaul.vdri 0.0 kg: VECTO status 'Aborted')"),
     ("vmod-nan", VSUM_HEAD + "0-0,j,LongHaul.vdri,Success,1,700,14500,0\n",
      VMOD_HEAD + "0.5,1,1,3.6,1,0,1\n1.5,1,3,NaN,1,0,1\n", "small job_LongHaulEmptyLoading.vmod: row 3, column v_act [km/h]",
      "not a number: 'NaN'"),

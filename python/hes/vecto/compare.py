@@ -51,11 +51,12 @@ NEAR_ZERO_KWH = 0.05
 # (VECTO's own bookkeeping accounts for 0.01-0.05 %, see docs/vecto.md).
 DISTANCE_WARNING_PERCENT = 0.1
 # A step counts as reduced speed in the comparison when our end speed is this far below the
-# trace's. VECTO 3.0.1 writes its trace at 4 decimals, so the end speed we rebuild from it
-# (v_act + acc dt / 2) is uncertain by about 2e-4 km/h; on the full-load curve, where VECTO's
-# trace rides, a power difference of 1e-4 between the two models already puts us a few 1e-4 km/h
-# low in every step. 0.01 km/h is 50 times the rebuilding uncertainty and a distance of under
-# 1.4 mm per 0.5 s step; the core's own count (any deficit above 1e-6 m/s) is reported beside it.
+# trace's. VECTO 3.0.1 writes v_act, acc and dt at 4 decimals, so the end speed we rebuild from
+# them (v_act + acc dt / 2) is uncertain by up to about 3e-4 km/h, and where the trace rides the
+# full-load curve our run ends a few such units low step after step (40 t Long Haul full with our
+# shifts: 320 of the 331 steps the core flags are under 0.01 km/h low). 0.01 km/h is 30 times the
+# rebuilding uncertainty and under 1.4 mm of distance per 0.5 s step; the core's own count (any
+# deficit above 1e-6 m/s) is reported beside it.
 REDUCED_SPEED_TOLERANCE_KMH = 0.01
 # Reduced-speed time (beyond the tolerance) above this is warned about.
 REDUCED_SPEED_WARNING_S = 1.0
@@ -404,13 +405,14 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
         run = min(candidates, key=lambda r: abs(r.payload_kg - loading_kg))
         vmod_path = _find_vmod(results_dir, job_path.stem, run.mission, run.loading)
         if vmod_path is None:
-            excluded.append({**label, "reason": f"no .vmod for {run.mission} {run.loading} loading in {results_dir}"})
+            excluded.append({**label, "reason": f"no .vmod for {run.mission} {run.loading} loading"})
             continue
         frame = files.read_vmod(vmod_path)
         todo.append((row, run, vmod_path, frame, cycle_from_vmod(frame, vmod_path)))
     if not todo:
-        reasons = "; ".join(f"{e['cycle']} {e['loading_kg']} kg: {e['reason']}" for e in excluded[:3])
-        files.fail(str(results_dir), f"no VECTO run to compare with ({reasons or 'the .vsum has no rows'})")
+        first = f"{len(excluded)} excluded, the first {excluded[0]['cycle']} {excluded[0]['loading_kg']} kg: " \
+                f"{excluded[0]['reason']}" if excluded else "the .vsum has no rows"
+        files.fail(str(results_dir), f"no VECTO run to compare with ({first})")
 
     compared = []
     for row, run, vmod_path, frame, cycle in todo:

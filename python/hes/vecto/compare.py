@@ -90,8 +90,13 @@ def cycle_from_vmod(vmod, source=None) -> dict:
     name = source or (vmod if not hasattr(vmod, "columns") else "vmod")
     frame = files.read_vmod(vmod) if not hasattr(vmod, "columns") else vmod
     dt_all = _column(frame, "dt", name, required=False)
+    all_lines = np.asarray(frame.attrs.get("lines") or range(2, len(frame) + 2))  # file line of each row
+    if len(all_lines) != len(frame):
+        all_lines = np.arange(2, len(frame) + 2)
+    kept = np.arange(len(frame))
     if dt_all is not None:  # steps shorter than the file's 4 decimals read as dt = 0: drop them
-        frame = frame[dt_all > 0]
+        kept = np.flatnonzero(dt_all > 0)
+        frame = frame.iloc[kept]
     if len(frame) < 2:
         files.fail(files.file_name(name), "needs at least 2 steps with a duration")
     time = _column(frame, "time", name)
@@ -102,10 +107,14 @@ def cycle_from_vmod(vmod, source=None) -> dict:
     acc = _column(frame, "acc", name)
     grade = _column(frame, "grad", name)
     gear = _column(frame, "Gear", name)
+    lines = all_lines[kept]
     for label, values in (("time", time), ("dt", dt), ("v_act", v_act), ("acc", acc), ("grad", grade), ("Gear", gear)):
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
-            files.fail(f"{files.file_name(name)}: step {bad[0] + 1}, column {label}", "empty or not a number")
+            files.fail(f"{files.file_name(name)}: row {lines[bad[0]]}, column {label}", "empty or not a number")
+    bad = np.flatnonzero((gear < 0) | (gear != np.floor(gear)) | (gear > 32))
+    if bad.size:
+        files.fail(f"{files.file_name(name)}: row {lines[bad[0]]}, column Gear", f"must be a whole number in [0, 32], got {gear[bad[0]]:g}")
     start = time[0] - dt[0] / 2
     t = np.concatenate([[start], start + np.cumsum(dt)])
     v_end = np.maximum(0.0, v_act + acc * dt / 2)
@@ -118,7 +127,7 @@ def cycle_from_vmod(vmod, source=None) -> dict:
     altitude = np.concatenate([[0.0], np.cumsum(step_m * grade / 100)])
     return {"time_s": t, "speed_kmh": speed * 3.6, "grade_percent": np.append(grade, grade[-1]),
             "gear": np.append(gear, gear[-1]).astype(float),
-            "road_distance_m": road, "road_altitude_m": altitude}
+            "road_distance_m": road, "road_altitude_m": altitude, "vmod_lines": lines}
 
 
 def grade_over_distance(cycle: dict, start_m, end_m) -> np.ndarray:
@@ -324,6 +333,16 @@ class Comparison:
         }
 
 
+def _vmod_row(reason: str, cycle: dict, path) -> str:
+    """'x.vmod: row N' for a core cycle error "..., row K" (K: cycle sample, 1-based): the sample
+    ends the step of .vmod data row K - 1."""
+    found = re.search(r"row (\d+)", reason)
+    lines = cycle.get("vmod_lines")
+    if not found or lines is None or not len(lines):
+        return files.file_name(path)
+    return f"{files.file_name(path)}: row {lines[min(len(lines) - 1, max(0, int(found.group(1)) - 2))]}"
+
+
 def _find_vmod(results_dir: Path, job_stem: str, mission: str, loading: str):
     want_mission, want_loading = _key(mission), LOADING_KEYS[loading]
     for path in sorted(results_dir.glob("*.vmod")):
@@ -347,16 +366,21 @@ def _vecto_energy(row: dict, version_22: bool) -> dict:
     return out
 
 
-def _result_problem(row: dict):
+def _result_problem(row: dict, where: str):
     """Why a .vsum row is no result to compare with (None when it is one): a Status other than
-    Success (3.0.1 writes e.g. Aborted with the error), or missing or non-numeric results."""
+    Success (3.0.1 writes e.g. Aborted with the error), or empty results. A result cell that
+    holds text other than VECTO's "-" is bad input (hes.InputError naming row and column)."""
+    for column, value in row.items():
+        if column in ("CO2 [g/km]", "distance [km]", "Loading [kg]", "Mass [kg]", *ENERGY_TERMS) \
+                and isinstance(value, str) and value != "-":
+            files.fail(f"{where}, column {column}", f"not a number: {files.show(value)}")
     status = row.get("Status")
     if status is not None and str(status) != "Success":
-        return f"VECTO status {str(status)[:80]!r}"
+        return f"VECTO status {files.show(status, 80)}"
     for column in ("CO2 [g/km]", "distance [km]", "Loading [kg]", "Mass [kg]"):
         value = row.get(column)
-        if not isinstance(value, float) or not math.isfinite(value):
-            return f"no {column} result (got {'an empty cell' if value is None else repr(str(value)[:40])})"
+        if not isinstance(value, float):
+            return f"no {column} result (got {'no such column' if column not in row else 'an empty cell' if value is None else repr(value)})"
     if not row["distance [km]"] > 0 or not row["CO2 [g/km]"] > 0:
         return f"no result (distance {row['distance [km]']:g} km, CO2 {row['CO2 [g/km]']:g} g/km)"
     return None
@@ -393,7 +417,7 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
     for line, row in enumerate(rows, 2):
         label = {"job": str(row.get("Job [-]", f"row {line}")), "cycle": str(row.get("Cycle [-]")),
                  "loading_kg": row.get("Loading [kg]")}
-        problem = _result_problem(row)
+        problem = _result_problem(row, f"{vsum.name}: row {line}")
         if problem:
             excluded.append({**label, "reason": problem})
             continue
@@ -437,7 +461,12 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
             model, options = CONFIGURATIONS[c]
             if model == "vecto":
                 options = {**options, **version_options}
-            road_run = simulate_on_road(vehicle, cycle, whtc_weights=run.whtc_weights, model=model, model_options=options)
+            try:
+                road_run = simulate_on_road(vehicle, cycle, whtc_weights=run.whtc_weights, model=model, model_options=options)
+            except _core.InputError as e:  # the cycle built from the .vmod: name the .vmod and its row
+                if not e.field.startswith("cycle"):
+                    raise
+                files.fail(_vmod_row(e.reason, cycle, vmod_path), f"{e.reason} (checked as HES {e.field})")
             sim = road_run.result
             energy = sim.summary["energy_kwh"]
             result.co2_g[c] = sim.summary["co2_g"]

@@ -383,6 +383,7 @@ def read_vmod(path) -> pd.DataFrame:
             fail(f"{file_name(path)}: row {rows[bad[0]][0]}, column {name}", f"not a number: {show(raw[j].iloc[bad[0]])}")
         frame[j] = values.astype(float)
     frame.columns = header
+    frame.attrs["lines"] = [number for number, _ in rows]  # file line of each row, for messages
     return frame
 
 

@@ -272,3 +272,17 @@ def test_hes_vecto_compare_results(case, vsum, vmod, field, reason, tmp_path, ca
     check_line(err, field, reason)
     with pytest.raises(hes.InputError):
         compare.compare(job, results, DECLARATION)
+
+
+@needs_declaration
+def test_import_never_writes_over_its_own_input(tmp_path, capsys):
+    folder = tmp_path / "job"
+    job = small_job(folder)
+    (folder / "truck.vveh").rename(folder / "LongHaul_empty.json")  # VECTO does not insist on extensions
+    edit_json("small job.vecto", '"truck.vveh"', '"LongHaul_empty.json"')(folder)
+    before = (folder / "LongHaul_empty.json").read_bytes()
+    assert cli.main(["vecto", "import", str(job), "--declaration", str(DECLARATION), "--out", str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "LongHaul_empty.json' is an input of this run" in err
+    assert (folder / "LongHaul_empty.json").read_bytes() == before
+    assert sorted(p.name for p in folder.glob("*.json")) == ["LongHaul_empty.json"]  # nothing else written either

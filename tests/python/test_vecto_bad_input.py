@@ -109,6 +109,11 @@ CASES = [
 ]
 
 
+# found only when the native vehicle is built, after the declaration tables are read
+AFTER_TABLES = {"vfld-negative-torque", "veng-inertia-text", "veng-negative-displacement"}
+PARAMS = [pytest.param(*c, id=c[0], marks=[needs_declaration] if c[0] in AFTER_TABLES else []) for c in CASES]
+
+
 def broken_job(tmp_path, kwargs, mutate):
     folder = tmp_path / "job"
     job = small_job(folder, **kwargs)
@@ -127,7 +132,7 @@ def check_line(message: str, field: str, reason: str):
     assert field in message and reason in message, message
 
 
-@pytest.mark.parametrize("case, kwargs, mutate, field, reason", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("case, kwargs, mutate, field, reason", PARAMS)
 def test_python_api(case, kwargs, mutate, field, reason, tmp_path):
     job = broken_job(tmp_path, kwargs, mutate)
     with pytest.raises(hes.InputError) as caught:
@@ -136,7 +141,7 @@ def test_python_api(case, kwargs, mutate, field, reason, tmp_path):
     check_line(str(caught.value), field, reason)
 
 
-@pytest.mark.parametrize("case, kwargs, mutate, field, reason", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("case, kwargs, mutate, field, reason", PARAMS)
 def test_hes_vecto_import(case, kwargs, mutate, field, reason, tmp_path, capsys):
     job = broken_job(tmp_path, kwargs, mutate)
     code = cli.main(["vecto", "import", str(job), "--declaration", declaration_arg(tmp_path), "--out", str(tmp_path / "out")])

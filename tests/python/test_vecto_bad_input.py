@@ -291,3 +291,20 @@ def test_import_never_writes_over_its_own_input(tmp_path, capsys):
     assert err.count("\n") == 1 and "LongHaul_empty.json' is an input of this run" in err
     assert (folder / "LongHaul_empty.json").read_bytes() == before
     assert sorted(p.name for p in folder.glob("*.json")) == ["LongHaul_empty.json"]  # nothing else written either
+
+
+@needs_declaration
+def test_an_output_that_cannot_be_written_exits_4(tmp_path, capsys):
+    job = small_job(tmp_path / "job")
+    code = cli.main(["vecto", "import", str(job), "--declaration", str(DECLARATION), "--out", "/proc/hes-no-such/out"])
+    err = capsys.readouterr().err
+    assert code == 4 and err.count("\n") == 1 and err.startswith("hes: error: cannot write '/proc/hes-no-such")
+
+
+@needs_declaration
+def test_a_tyre_the_declaration_does_not_know(tmp_path):
+    axle = {"Wheels": "999/99 R99", "TwinTyres": False, "RRCISO": 0.006, "FzISO": 31300.0}
+    job = small_job(tmp_path / "job", vehicle={"AxleConfig": {"Type": "4x2", "Axles": [axle, axle]}})
+    with pytest.raises(hes.InputError) as caught:
+        load_job(job, DECLARATION)
+    assert caught.value.field == "truck.vveh: Body.AxleConfig.Axles[].Wheels" and "999/99 R99" in caught.value.reason

@@ -91,7 +91,9 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
         return _runs(job, job_path, tables)
     except _core.InputError as e:  # the declaration tables name vehicle fields "vehicle: X"
         if e.field.startswith("vehicle: "):
-            files.fail(f"{files.file_name(job.files['vehicle'])}: Body.{e.field[len('vehicle: '):]}", e.reason)
+            key = e.field[len("vehicle: "):]
+            key = "AxleConfig.Axles[].Wheels" if key == "Wheels" else key
+            files.fail(f"{files.file_name(job.files['vehicle'])}: Body.{key}", e.reason)
         raise
 
 

@@ -271,7 +271,7 @@ class Validation:
                   f"R^2 (squared Pearson correlation, the paper's Fig. 12 figure): {number(self.r2, 4)}; "
                   f"R^2 about the 1:1 line: {number(self.r2_identity, 4)}.", ""]
         if self.groups:
-            lines += ["Mean absolute error by group: " + "; ".join(f"{g}: {v['mae_percent']:.2f} % ({v['cases']} cases)"
+            lines += ["Mean absolute error by group: " + "; ".join(f"{g}: {v['mae_percent']:.2f} % ({v['cases']} case{'s' if v['cases'] != 1 else ''})"
                                                                    for g, v in self.groups.items()) + ".", ""]
         series_rows = self.table[self.table["series_points"].fillna(0) > 0]
         if len(series_rows):

@@ -303,3 +303,18 @@ def test_rolling_resistance_override_refused_where_the_axles_decide(data_dir):
                     {"vehicle": spec, "model": "paper", "rolling_resistance_coefficient": 0.009}], workers=1)
     assert df["status"].tolist() == ["error", "ok", "ok"]
     assert df["error"][0].startswith("rolling_resistance_coefficient:") and "vehicle.axles" in df["error"][0]
+
+
+def test_the_example_runs_file(repo):
+    """examples/batch/runs.csv (docs/batch.md) runs whole, and each change moves CO2 the physical way."""
+    from hes import batch_cli
+
+    path = repo / "examples" / "batch" / "runs.csv"
+    df = hes.batch(batch_cli.read_runs_csv(str(path)), base_dir=str(path.parent)).set_index("run_id")
+    assert (df["status"] == "ok").all(), df["error"].dropna().tolist()
+    co2 = df["co2_g_per_km"]
+    assert co2["truck-empty"] < co2["truck-half"] < co2["truck-full"]
+    assert co2["truck-half-cda-10pct"] < co2["truck-half"] and co2["truck-half-low-rr"] < co2["truck-half"]
+    assert df.loc["truck-half-low-rr", "energy_kwh.rolling_resistance"] == pytest.approx(
+        df.loc["truck-half", "energy_kwh.rolling_resistance"] * 0.0065 / 0.008, rel=1e-12)
+    assert df.loc["small-truck-half", "vehicle_name"] == "small test truck"

@@ -7,7 +7,10 @@
 """
 from ._core import InputError, version
 from .api import Result, default_cycle_text, default_vehicle_text, load_cycle, load_vehicle, simulate
+from . import cycles, road_loads
+from .certification import Certificate, certify
 
 __version__ = version()
 __all__ = ["InputError", "Result", "simulate", "load_vehicle", "load_cycle", "default_vehicle_text",
            "default_cycle_text", "__version__"]
+__all__ += ["certify", "Certificate", "cycles", "road_loads"]

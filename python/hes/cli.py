@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from . import _core
+from .certification import cli as certification_cli
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -44,6 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
+    certification_cli.add_parser(sub)
     return p
 
 
@@ -89,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "vecto":
             return _vecto(args)
+        if args.command == "certify":
+            return certification_cli.main(args)
         _parser().print_help()
         return 2
     except _core.InputError as e:

@@ -11,7 +11,8 @@ therefore smooths the altitude over *distance* before taking the grade:
 2. the altitude is interpolated linearly onto a uniform distance grid (step min(1 m, L/50));
 3. a centred moving average of width L = altitude_smoothing_m is applied twice (a triangular
    kernel reaching L either side); at the ends the profile is extended by point reflection
-   (2 h_end - h(mirror)), which keeps a constant slope at the ends;
+   about the end of a straight line fitted over the last L (2 a_end - h(mirror)), which keeps a
+   constant slope at the ends and does not double the end sample's noise;
 4. the smoothed altitude is read back at s_i and the grade of step i is
    (h(s_i+1) - h(s_i)) / ds_i (0 where the vehicle does not move).
 
@@ -173,13 +174,19 @@ def smooth_altitude(distance: np.ndarray, altitude: np.ndarray, window_m: float)
     if w % 2 == 0:
         w += 1
     pad = w  # two passes of a centred box of w points need w - 1 points either side
-    reps = int(np.ceil(pad / max(z.size - 1, 1)))
-    left, right = z, z
-    for _ in range(reps):  # point reflection, repeated when the log is shorter than the window
-        left = np.concatenate([2 * left[0] - left[1:][::-1], left])
-        right = np.concatenate([right, 2 * right[-1] - right[:-1][::-1]])
-    extra_l, extra_r = left.size - z.size, right.size - z.size
-    padded = np.concatenate([left[extra_l - pad:extra_l], z, right[z.size:z.size + pad]])
+    # Point reflection about the end of a straight line fitted over the last window (not about
+    # the end sample, whose noise the reflection would double); beyond the mirror image of the
+    # whole log (a log shorter than the window) the fitted line continues.
+    k = min(z.size, w)
+    x = np.arange(k, dtype=np.float64)
+    b_left, a_left = np.polyfit(x, z[:k], 1)
+    b_right, c_right = np.polyfit(x, z[-k:], 1)
+    a_right = c_right + b_right * (k - 1)
+    j = np.arange(1, pad + 1)                                # distance from the end, in grid steps
+    mirror = np.minimum(j, z.size - 1)
+    left = np.where(j <= z.size - 1, 2 * a_left - z[mirror], a_left - b_left * j)[::-1]
+    right = np.where(j <= z.size - 1, 2 * a_right - z[z.size - 1 - mirror], a_right + b_right * j)
+    padded = np.concatenate([left, z, right])
     once = _boxcar(padded, w)                 # centred: index k of `once` is padded[k + (w-1)/2]
     twice = _boxcar(once, w)                  # now index k is padded[k + w - 1]
     smoothed = twice[pad - (w - 1):pad - (w - 1) + z.size]

@@ -75,7 +75,7 @@ def _plots(c) -> dict:
     bars = ax.bar(phases, vals, color=[_PHASE_COLOURS[p] for p in phases])
     for b, p in zip(bars, phases):
         ax.annotate(f"{c.phases[p]['co2_g_per_km']:.1f} g/km\nweight {weights[p]:g}", (b.get_x() + b.get_width() / 2,
-                    b.get_height()), ha="center", va="bottom", fontsize=9)
+                    b.get_height() * 0.5), ha="center", va="center", fontsize=10, color="white", fontweight="bold")
     if c.weighted.get("weights"):
         ax.axhline(c.weighted["co2_g_per_km"], color="k", ls="--", lw=1.2)
         ax.annotate(f"weighted {c.weighted['co2_g_per_km']:.1f} g/km", (1.0, c.weighted["co2_g_per_km"]),
@@ -120,14 +120,15 @@ def _plots(c) -> dict:
             keep = p_kw > 5
             bsfc = fuel[keep] / p_kw[keep]
             tr = tri.Triangulation(n[keep], tq[keep])
-            levels = np.linspace(max(150, np.percentile(bsfc, 1)), min(450, np.percentile(bsfc, 90)), 12)
+            lo, hi = np.percentile(bsfc, 1), np.percentile(bsfc, 90)
+            levels = np.arange(10 * np.floor(max(150, lo) / 10), 10 * np.ceil(min(450, hi) / 10) + 1, 10)
             cs = ax.tricontourf(tr, np.clip(bsfc, levels[0], levels[-1]), levels=levels, cmap="viridis_r", alpha=0.75)
             fig.colorbar(cs, ax=ax, label="BSFC (g/kWh)")
         except (KeyError, ValueError, RuntimeError):
             pass
         if "speed_rpm" in fl:
-            ax.plot(fl["speed_rpm"], fl["full_load_torque_nm"], color="k", lw=1.6, label="full load")
-            ax.plot(fl["speed_rpm"], fl["drag_torque_nm"], color="k", lw=1, ls=":", label="drag")
+            ax.plot(fl["speed_rpm"], fl["full_load_torque_nm"], color="k", lw=1.8, label="full load", zorder=4)
+            ax.plot(fl["speed_rpm"], fl["drag_torque_nm"], color="k", lw=1, ls=":", label="drag", zorder=4)
             top = max(fl["full_load_torque_nm"]) * 1.08
             ax.fill_between(fl["speed_rpm"], fl["full_load_torque_nm"], top, color="white", zorder=2)
             ax.set_ylim(min(fl["drag_torque_nm"]) * 1.2, top)
@@ -180,7 +181,9 @@ def html_report(c) -> str:
     weighted_run = bool(w.get("weights"))
     plots = _plots(c)
     title = "weighted CO2" if weighted_run else "whole-trip CO2"
-    parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>HES certificate: "
+    parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+             "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; style-src 'unsafe-inline'; "
+             "img-src data:\"><title>HES certificate: "
              f"{_e(d['vehicle']['name'])}</title><style>{_CSS}</style></head><body>"]
     parts.append(f"<h1>HES certification report</h1><p class=\"sub\">{_e(d['vehicle']['name'])} &middot; "
                  f"{_e(d['vehicle']['category'])}{(' (' + _e(d['vehicle']['bus_service']) + ')') if d['vehicle']['bus_service'] else ''}"

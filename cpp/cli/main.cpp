@@ -32,8 +32,12 @@ int main(int argc, char** argv) {
     app.add_option("--passengers", passengers, "number of passengers at 65 kg each");
     app.add_option("--model", model, "model preset: paper (the HES paper, default) or vecto (VECTO 3.0.1 parity)");
     app.add_option("--option", model_options, "model option KEY=VALUE over the preset (repeatable), e.g. fuel_map=bilinear");
-    app.add_option("--whtc-weights", whtc_weights, "WHTC weights urban rural motorway (sum 1) for steps outside named phases")
+    std::vector<double> whtc_weights_deprecated;
+    app.add_option("--whtc-weights-outside-phases", whtc_weights,
+                   "weights urban rural motorway (sum 1) of the engine's WHTC correction factors for steps outside named "
+                   "phases (every step with --option whtc=weights); NOT the Table 2 phase weighting (that is hes certify --factors)")
         ->expected(3);
+    app.add_option("--whtc-weights", whtc_weights_deprecated, "")->expected(3)->group("");  // old name, deprecated
     app.add_flag("--no-steps", no_steps, "summary only: do not record or write the per-step table");
     app.add_flag("--quiet", quiet, "do not print the summary");
     app.add_flag_callback("--version", [] { std::printf("hes %s\n", hes::version()); std::exit(0); }, "print the version");
@@ -56,6 +60,11 @@ int main(int argc, char** argv) {
             overrides.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
         }
         hes::set_model(rq.options, model, overrides);
+        if (!whtc_weights_deprecated.empty()) {
+            std::fputs("hes_cli: warning: --whtc-weights is deprecated, use --whtc-weights-outside-phases (it weights the "
+                       "WHTC factors of steps outside named phases; the Table 2 phase weighting is hes certify)\n", stderr);
+            if (whtc_weights.empty()) whtc_weights = whtc_weights_deprecated;
+        }
         if (!whtc_weights.empty()) hes::set_whtc_weights(rq.options, whtc_weights[0], whtc_weights[1], whtc_weights[2]);
 
         const hes::RunOutput out = hes::run(rq);

@@ -113,7 +113,7 @@ PYBIND11_MODULE(_core, m) {
         },
         py::arg("vehicle"), py::arg("cycle"), py::arg("inputs"), py::arg("payload_fraction") = -1.0,
         py::arg("passengers") = -1, py::arg("record_steps") = true,
-        py::arg("whtc_weights") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3), py::arg("model") = "paper",
+        py::arg("whtc_weights_outside_phases") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3), py::arg("model") = "paper",
         py::arg("model_options") = std::vector<std::pair<std::string, std::string>>{});
     m.def(
         "run_files",
@@ -134,5 +134,5 @@ PYBIND11_MODULE(_core, m) {
         py::arg("vehicle_path") = "", py::arg("cycle_path") = "", py::arg("payload_fraction") = -1.0,
         py::arg("passengers") = -1, py::arg("record_steps") = true, py::arg("model") = "paper",
         py::arg("model_options") = std::vector<std::pair<std::string, std::string>>{},
-        py::arg("whtc_weights") = std::vector<double>{});
+        py::arg("whtc_weights_outside_phases") = std::vector<double>{});
 }

@@ -4,6 +4,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -133,12 +134,14 @@ def _result(output) -> Result:
 
 def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float | None = None,
              passengers: int | None = None, record_steps: bool = True,
-             whtc_weights: tuple[float, float, float] | None = None, model: str = "paper",
-             model_options: Mapping[str, Any] | None = None) -> Result:
+             whtc_weights_outside_phases: tuple[float, float, float] | None = None, model: str = "paper",
+             model_options: Mapping[str, Any] | None = None, whtc_weights: tuple | None = None) -> Result:
     """Simulates `vehicle` over `cycle` (defaults: the embedded truck and demonstration cycle).
 
-    payload_fraction and passengers override the vehicle file's loading; whtc_weights (urban,
-    rural, motorway) weight the WHTC factors for steps outside urban/rural/motorway phases.
+    payload_fraction and passengers override the vehicle file's loading; whtc_weights_outside_phases
+    (urban, rural, motorway) weight the engine's WHTC correction factors for steps outside
+    urban/rural/motorway phases; it is not the Table 2 phase weighting (hes.certify). whtc_weights
+    is its deprecated old name.
     model is "paper" (the HES paper, default) or "vecto" (VECTO 3.0.1 parity); model_options
     override single options, e.g. {"fuel_map": "bilinear"} (docs/model.md lists them).
     Bad input raises hes.InputError naming the field.
@@ -149,9 +152,12 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
         _core.raise_input_error("payload_fraction", f"must lie in [0, 1], got {payload_fraction}")
     if passengers is not None and (int(passengers) != passengers or passengers < 0):
         _core.raise_input_error("passengers", f"must be a whole number >= 0, got {passengers}")
-    weights = tuple(whtc_weights) if whtc_weights is not None else (1 / 3, 1 / 3, 1 / 3)
+    if whtc_weights is not None:
+        warnings.warn("hes.simulate(whtc_weights=...) is deprecated: use whtc_weights_outside_phases", DeprecationWarning, 2)
+        whtc_weights_outside_phases = whtc_weights if whtc_weights_outside_phases is None else whtc_weights_outside_phases
+    weights = tuple(whtc_weights_outside_phases) if whtc_weights_outside_phases is not None else (1 / 3, 1 / 3, 1 / 3)
     if len(weights) != 3:
-        _core.raise_input_error("whtc_weights", "needs three weights: urban, rural, motorway")
+        _core.raise_input_error("whtc_weights_outside_phases", "needs three weights: urban, rural, motorway")
     overrides = [(str(k), str(v).lower() if isinstance(v, bool) else str(v)) for k, v in (model_options or {}).items()]
     output = _core.run_loaded(v, c, [v_record, c_record], -1.0 if payload_fraction is None else float(payload_fraction),
                               -1 if passengers is None else int(passengers), bool(record_steps),

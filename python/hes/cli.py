@@ -28,8 +28,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--model", default="paper", help="model preset: paper (default) or vecto (VECTO 3.0.1 parity)")
     run.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                      help="model option over the preset (repeatable), e.g. fuel_map=bilinear")
-    run.add_argument("--whtc-weights", nargs=3, type=float, default=[], metavar=("URBAN", "RURAL", "MOTORWAY"),
-                     help="WHTC weights (sum 1) for steps outside named phases")
+    run.add_argument("--whtc-weights-outside-phases", nargs=3, type=float, default=[], metavar=("URBAN", "RURAL", "MOTORWAY"),
+                     help="weights (sum 1) of the engine's WHTC correction factors for steps outside named "
+                          "urban/rural/motorway phases (every step with --option whtc=weights); NOT the Table 2 phase weighting "
+                          "(that is hes certify --factors)")
+    run.add_argument("--whtc-weights", nargs=3, type=float, default=None, dest="whtc_weights_deprecated",
+                     help=argparse.SUPPRESS)  # the old name, deprecated
     run.add_argument("--no-steps", action="store_true", help="summary only: no per-step table")
     run.add_argument("--quiet", action="store_true", help="do not print the summary")
     vecto = sub.add_parser("vecto", help="VECTO files: import a job, compare with VECTO's results")
@@ -75,8 +79,13 @@ def _run(args) -> int:
         if not eq:
             _core.raise_input_error("option", f'must be KEY=VALUE, got "{kv}"')
         overrides.append((key, value))
+    whtc = list(args.whtc_weights_outside_phases)
+    if args.whtc_weights_deprecated is not None:
+        sys.stderr.write("hes: warning: --whtc-weights is deprecated, use --whtc-weights-outside-phases (it weights the "
+                         "WHTC factors of steps outside named phases; the Table 2 phase weighting is hes certify)\n")
+        whtc = whtc or list(args.whtc_weights_deprecated)
     out = _core.run_files(args.vehicle, args.cycle, args.payload_fraction, args.passengers, not args.no_steps,
-                          args.model, overrides, list(args.whtc_weights))
+                          args.model, overrides, whtc)
     if args.out:
         out.write(args.out)
     if not args.quiet:

@@ -131,7 +131,8 @@ def test_bad_files_raise_input_error_naming_the_field(data_dir):
     ({"cycle": {"time_s": [0, 1, 2], "speed_kmh": [0, 1]}}, "cycle.speed_kmh"),
     ({"payload_fraction": 2.0}, "payload_fraction"),
     ({"passengers": -3}, "passengers"),
-    ({"whtc_weights": (1, 1, 1)}, "whtc_weights"),
+    ({"whtc_weights_outside_phases": (1, 1, 1)}, "whtc_weights"),
+    ({"whtc_weights_outside_phases": (1, 1)}, "whtc_weights_outside_phases"),
 ])
 def test_bad_arguments(kwargs, field):
     with pytest.raises(hes.InputError) as err:
@@ -149,3 +150,11 @@ def test_cng_vehicle_uses_its_carbon_factor_and_reports_gas_volume(data_dir):
     # Methane at 0 degC, 101.325 kPa: 0.7168 kg/Nm3.
     assert s["fuel_nm3_per_100km"] == pytest.approx(s["fuel_g_per_km"] * 100 / 716.8, rel=1e-12)
     assert s["fuel_economy_km_per_nm3"] * s["fuel_nm3_per_100km"] == pytest.approx(100, rel=1e-12)
+
+
+def test_whtc_weights_keyword_renamed():
+    new = hes.simulate(whtc_weights_outside_phases=(0.2, 0.3, 0.5), record_steps=False)
+    with pytest.warns(DeprecationWarning, match="whtc_weights_outside_phases"):
+        old = hes.simulate(whtc_weights=(0.2, 0.3, 0.5), record_steps=False)
+    assert new.summary == old.summary
+    assert new.document["options"]["whtc_weights_without_phase"] == {"urban": 0.2, "rural": 0.3, "motorway": 0.5}

@@ -75,7 +75,7 @@ def test_versions_agree(repo, hes_cli_command):
 
 def test_model_options_are_the_same_on_both_command_lines_and_recorded(tmp_path, hes_command, hes_cli_command):
     args = ["run", "--model", "vecto", "--option", "rolling_resistance=paper", "--option", "fuel_map=bilinear",
-            "--whtc-weights", "0.2", "0.3", "0.5", "--no-steps"]
+            "--whtc-weights-outside-phases", "0.2", "0.3", "0.5", "--no-steps"]
     a, b = tmp_path / "python", tmp_path / "cpp"
     assert run(hes_command, *args, "--out", a).returncode == 0
     assert run(hes_cli_command, *args, "--out", b).returncode == 0
@@ -84,7 +84,22 @@ def test_model_options_are_the_same_on_both_command_lines_and_recorded(tmp_path,
     assert doc["options"]["model"]["step"] == "vecto_end_of_step"
     assert doc["options"]["model"]["fuel_map"] == "bilinear"
     assert doc["options"]["whtc_weights_without_phase"] == {"urban": 0.2, "rural": 0.3, "motorway": 0.5}
-    for bad in (["--model", "gem"], ["--option", "fuel_map=spline"], ["--option", "nonsense"], ["--whtc-weights", "1", "1", "1"]):
+    for bad in (["--model", "gem"], ["--option", "fuel_map=spline"], ["--option", "nonsense"],
+                ["--whtc-weights-outside-phases", "1", "1", "1"]):
         for command in (hes_command, hes_cli_command):
             p = run(command, "run", *bad)
             assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, (command, bad, p.stderr)
+
+
+def test_old_whtc_weights_name_still_works_with_a_warning(tmp_path, hes_command, hes_cli_command):
+    """--whtc-weights was renamed --whtc-weights-outside-phases (it is not the Table 2 weighting);
+    the old name gives the same files on both command lines and says it is deprecated."""
+    for command in (hes_command, hes_cli_command):
+        new, old = tmp_path / (command[-3:] + "new"), tmp_path / (command[-3:] + "old")
+        a = run(command, "run", "--whtc-weights-outside-phases", "0.2", "0.3", "0.5", "--no-steps", "--quiet", "--out", new)
+        b = run(command, "run", "--whtc-weights", "0.2", "0.3", "0.5", "--no-steps", "--quiet", "--out", old)
+        assert a.returncode == 0 and b.returncode == 0 and a.stderr == ""
+        assert "deprecated" in b.stderr and "--whtc-weights-outside-phases" in b.stderr
+        assert (new / "summary.json").read_bytes() == (old / "summary.json").read_bytes()
+    help_text = " ".join(run(hes_command, "run", "--help").stdout.split())
+    assert "--whtc-weights-outside-phases" in help_text and "NOT the Table 2" in help_text

@@ -222,7 +222,7 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None) ->
             model, options = CONFIGURATIONS[c]
             if model == "vecto":
                 options = {**options, **version_options}
-            sim = simulate(run.vehicle, cycle, whtc_weights=run.whtc_weights, model=model, model_options=options)
+            sim = simulate(run.vehicle, cycle, whtc_weights_outside_phases=run.whtc_weights, model=model, model_options=options)
             energy = sim.summary["energy_kwh"]
             # Grams over VECTO's distance: VECTO's .vsum distance follows the cycle's positions,
             # which run 0.01-0.05 % ahead of the distance its own speed trace drives (its log's

@@ -131,6 +131,10 @@ std::string summary_json(const RunOutput& out) {
                     {"gears", v.gearbox.gears.size()},
                     {"retarder", to_string(v.retarder.position)}};
     if (v.bus_service != BusService::None) j["vehicle"]["bus_service"] = to_string(v.bus_service);
+    if (!v.wheels_inertia_source.empty()) {  // only when derived, so files that give it are unchanged
+        j["vehicle"]["wheels_inertia_kgm2"] = v.wheels_inertia_kgm2;
+        j["vehicle"]["wheels_inertia_source"] = v.wheels_inertia_source;
+    }
     if (v.frontal_area_m2 > 0) j["vehicle"]["frontal_area_m2"] = v.frontal_area_m2;
     j["summary"] = summary_object(r.total, out);
     json phases = json::object();

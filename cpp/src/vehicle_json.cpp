@@ -419,8 +419,10 @@ Vehicle load_vehicle_json(const std::string& json_text) {
         throw InputError("vehicle.tyre_dynamic_radius_m", "missing (give it or tyre_free_radius_m)");
     }
     check_range(v.wheel_radius_m, "vehicle.tyre_dynamic_radius_m", 0.1, 2.0);
-    v.wheels_inertia_kgm2 = number_or(vj, "vehicle", "wheels_inertia_kgm2", 0.0);
-    if (v.wheels_inertia_kgm2 < 0) throw InputError("vehicle.wheels_inertia_kgm2", "must not be negative");
+    if (vj.contains("wheels_inertia_kgm2")) {
+        v.wheels_inertia_kgm2 = number(vj, "vehicle", "wheels_inertia_kgm2");
+        if (v.wheels_inertia_kgm2 < 0) throw InputError("vehicle.wheels_inertia_kgm2", "must not be negative");
+    }
 
     if (vj.contains("axles")) {
         const json& axles = vj.at("axles");
@@ -442,6 +444,30 @@ Vehicle load_vehicle_json(const std::string& json_text) {
             v.axles.push_back(a);
         }
         if (std::abs(share - 1.0) > 1e-6) throw InputError("vehicle.axles", "load shares must sum to 1, sum to " + std::to_string(share));
+    }
+    if (!vj.contains("wheels_inertia_kgm2")) {
+        // Not given: from the tyre (docs/vehicle-format.md). Per wheel I = a (D / 1 m)^b with D the
+        // tyre diameter, a power law fitted to VECTO's declaration wheel table by
+        // tools/fit_wheel_inertia.py (40 tyres, rms residual 17 %); the wheels are counted from
+        // the axles when given, else 6 (4x2 with twin rear tyres), 12 for a tractor with its
+        // semi-trailer (3 axles of single wide tyres).
+        const bool free_given = vj.contains("tyre_free_radius_m");
+        const double r_free = free_given ? positive(vj, "vehicle", "tyre_free_radius_m")
+                                         : v.wheel_radius_m * 3.14159265358979323846 / 3.0;  // eq. 5 inverted
+        const double d = 2 * r_free;
+        int wheels = 0;
+        for (const Axle& a : v.axles) wheels += a.tyres;
+        const bool counted = wheels > 0;
+        if (!counted) wheels = v.category == VehicleCategory::Tractor ? 12 : 6;
+        const double per_wheel = kWheelInertiaFitA * std::pow(d, kWheelInertiaFitB);
+        v.wheels_inertia_kgm2 = wheels * per_wheel;
+        std::ostringstream src;
+        src.precision(4);
+        src << "derived from the tyre: " << wheels << " wheels (" << (counted ? "from the axles" : "default for the category")
+            << ") x " << per_wheel << " kg m2, per wheel " << kWheelInertiaFitA << " (D/m)^" << kWheelInertiaFitB << " at D = "
+            << d << " m (" << (free_given ? "tyre_free_radius_m" : "tyre_dynamic_radius_m x pi/3")
+            << "); fit to VECTO's declaration wheel table, docs/vehicle-format.md";
+        v.wheels_inertia_source = src.str();
     }
     v.crosswind_model = "vecto_declaration";
     if (vj.contains("crosswind_correction")) {

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <functional>
 
 #include "hes/error.hpp"
@@ -138,4 +139,40 @@ TEST(VehicleInput, BusServiceAndFrontalArea) {
     expect_rejected([](json& x) { x["vehicle"]["bus_service"] = "city"; }, "vehicle.bus_service");  // a truck
     expect_rejected([](json& x) { x["vehicle"]["category"] = "bus", x["vehicle"]["bus_service"] = "tour"; }, "vehicle.bus_service");
     expect_rejected([](json& x) { x["vehicle"]["frontal_area_m2"] = 0.2; }, "vehicle.frontal_area_m2");
+}
+
+// A file without wheels_inertia_kgm2 gets it from the tyre: per wheel 12.38 D^4.068 kg m2
+// (tools/fit_wheel_inertia.py), D = 2 x free radius; 6 wheels by default, 12 for a tractor,
+// the tyres of the axles when given. Hand numbers: 0.797^4.068 = exp(4.068 ln 0.797) = 0.3973127.
+TEST(VehicleInput, WheelsInertiaDefaultsFromTheTyre) {
+    json j = hes_test::simple_vehicle();
+    j["vehicle"].erase("wheels_inertia_kgm2");
+    j["vehicle"].erase("tyre_dynamic_radius_m");
+    j["vehicle"]["tyre_free_radius_m"] = 0.3985;  // 235/75 R17.5: D = 0.797 m
+    hes::Vehicle v = hes::load_vehicle_json(j.dump());
+    EXPECT_NEAR(v.wheels_inertia_kgm2, 6 * 12.38 * 0.3973127, 1e-6);  // 29.51 (VECTO's table: 6 x 4.5 = 27.0)
+    EXPECT_NE(v.wheels_inertia_source.find("6 wheels"), std::string::npos) << v.wheels_inertia_source;
+    EXPECT_NE(v.wheels_inertia_source.find("tyre_free_radius_m"), std::string::npos);
+
+    j["vehicle"]["category"] = "tractor";
+    v = hes::load_vehicle_json(j.dump());
+    EXPECT_NEAR(v.wheels_inertia_kgm2, 12 * 12.38 * 0.3973127, 1e-6);
+
+    j["vehicle"]["axles"] = json::array({{{"rrc_iso", 0.006}, {"fz_iso_n", 30000}, {"tyres", 2}, {"load_share", 0.4}},
+                                         {{"rrc_iso", 0.006}, {"fz_iso_n", 30000}, {"tyres", 4}, {"load_share", 0.6}}});
+    v = hes::load_vehicle_json(j.dump());
+    EXPECT_NEAR(v.wheels_inertia_kgm2, 6 * 12.38 * 0.3973127, 1e-6);
+    EXPECT_NE(v.wheels_inertia_source.find("from the axles"), std::string::npos);
+
+    // Only a dynamic radius: the free radius by eq. 5 inverted, r_free = r_dyn pi / 3.
+    json k = hes_test::simple_vehicle();
+    k["vehicle"].erase("wheels_inertia_kgm2");
+    k["vehicle"]["tyre_dynamic_radius_m"] = 0.45;  // D = 0.9 pi / 3 = 0.942478 m
+    v = hes::load_vehicle_json(k.dump());
+    EXPECT_NEAR(v.wheels_inertia_kgm2, 6 * 12.38 * std::exp(4.068 * std::log(0.9 * M_PI / 3)), 1e-9);
+    EXPECT_NEAR(v.wheels_inertia_kgm2, 58.372, 1e-3);
+
+    // Given in the file: used as is, no source recorded (summary.json unchanged).
+    v = hes::load_vehicle_json(hes_test::simple_vehicle().dump());
+    EXPECT_TRUE(v.wheels_inertia_source.empty());
 }

@@ -119,6 +119,7 @@ struct Vehicle {
     double rolling_resistance_coefficient = 0;
     double wheel_radius_m = 0;  // effective (dynamic) radius used in eq. 4-7
     double wheels_inertia_kgm2 = 0;
+    std::string wheels_inertia_source;  // empty: given in the file; else how it was derived from the tyre
     std::vector<Axle> axles;    // optional (truck and trailer), shares sum to 1
     double aux_power_w = 0;
     Engine engine;
@@ -128,6 +129,11 @@ struct Vehicle {
 };
 
 constexpr double kPassengerMassKg = 65.0;
+// Per-wheel inertia from the tyre diameter D (m) when the file omits wheels_inertia_kgm2:
+// I = a D^b kg m2, least squares on log I over VECTO's declaration Wheels.csv (40 tyres; rms
+// relative residual 17 %, max 55 %), fitted by tools/fit_wheel_inertia.py.
+constexpr double kWheelInertiaFitA = 12.38;
+constexpr double kWheelInertiaFitB = 4.068;
 constexpr double kAirDensity = 1.188;    // kg/m3, paper section 2.2.1
 constexpr double kGravity = 9.81;        // m/s2
 constexpr double kCo2PerDiesel = 3.146;  // kg CO2 per kg diesel, paper section 2.2.3

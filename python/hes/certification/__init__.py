@@ -213,9 +213,10 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
     if isinstance(road_record["crosswind_correction"], dict):
         road_record["crosswind_correction"] = "table"
     if not road_record["approximated"]:
-        road_record["basis"] = "measured: CdA and rolling-resistance coefficient from the vehicle file"
+        road_record["basis"] = "measured (CdA and rolling-resistance coefficient from the vehicle file)"
     else:
-        road_record["basis"] = "approximated (explicit option): " + ", ".join(road_record["approximated"])
+        names = {"rolling_resistance": "rolling resistance by eq. 22", "air_drag": "air drag by eq. 23"}
+        road_record["basis"] = "approximated on request: " + ", ".join(names[a] for a in road_record["approximated"])
 
     cycle_record = _cycle_record(cycle)
     sim_cycle: Any = cycle

@@ -67,8 +67,9 @@ def certificate_text(c) -> str:
     lines.append(f"            payload {ld['payload_kg']:.0f} kg of {ld['max_payload_kg']:.0f} kg"
                  f"{', %d passengers' % ld['passengers'] if ld['passengers'] else ''}; test mass {ld['test_mass_kg']:.0f} kg")
     rl = d["road_loads"]
-    lines.append(f"  road loads {rl['basis']}: CdA {rl['cda_m2']:.4g} m2 (crosswind correction {rl['crosswind_correction']}), "
-                 f"rolling resistance coefficient {rl['rolling_resistance_coefficient']:.5g}")
+    lines.append(f"  road loads {rl['basis']}")
+    lines.append(f"            CdA {rl['cda_m2']:.4g} m2 (crosswind correction {rl['crosswind_correction']}), "
+                 f"rolling-resistance coefficient {rl['rolling_resistance_coefficient']:.5g}")
     for term in ("rolling_resistance", "air_drag"):
         if term in rl:
             r = rl[term]

@@ -274,7 +274,7 @@ def real_road_cycle(log: Any, *, altitude_smoothing_m: float = DEFAULT_ALTITUDE_
     out["altitude_smoothed_m"] = smoothed
     out.attrs["real_road"] = {
         "altitude_from": origin,
-        "filter": "moving average over distance applied twice (triangular kernel), point-reflected ends",
+        "filter": "moving average over distance applied twice (triangular kernel), ends point-reflected about a fitted line",
         "altitude_smoothing_m": altitude_smoothing_m,
         "distance_km": float(s[-1] / 1000.0),
         "total_climb_measured_m": total_climb_m(measured),

@@ -83,6 +83,7 @@ class Certificate:
     result: Result
     document: dict = field(repr=False)
     vehicle_dict: dict = field(repr=False, default=None)
+    cycle_frame: Any = field(repr=False, default=None)  # the real-road cycle (DataFrame) when smoothed
 
     def write(self, out_dir: os.PathLike | str, *, report: bool = True) -> list[str]:
         """Writes certificate.json, report.html (unless report=False), summary.json and steps.csv."""
@@ -297,7 +298,8 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
         "run": {"options": result.document["options"], "vehicle": result.document["vehicle"]},
     }
     return Certificate(weighted=weighted, factor_set=factor_set, loading=loading, phases=phases, result=result,
-                       document=document, vehicle_dict=sim_vehicle if isinstance(sim_vehicle, dict) else vehicle_dict)
+                       document=document, vehicle_dict=sim_vehicle if isinstance(sim_vehicle, dict) else vehicle_dict,
+                       cycle_frame=sim_cycle if real_road else None)
 
 
 __all__ = ["Certificate", "certify", "DEMO_CYCLE_NOTE"]

@@ -70,21 +70,22 @@ def _plots(c) -> dict:
 
     # Per-phase bars with the weights and the weighted figure.
     phases = [p for p in _PHASES if p in c.phases]
-    fig, ax = plt.subplots(figsize=(7.5, 3.4))
-    vals = [c.phases[p]["co2_g_per_km"] for p in phases]
-    bars = ax.bar(phases, vals, color=[_PHASE_COLOURS[p] for p in phases])
-    for b, p in zip(bars, phases):
-        ax.annotate(f"{c.phases[p]['co2_g_per_km']:.1f} g/km\nweight {weights[p]:g}", (b.get_x() + b.get_width() / 2,
-                    b.get_height() * 0.5), ha="center", va="center", fontsize=10, color="white", fontweight="bold")
-    if c.weighted.get("weights"):
-        ax.axhline(c.weighted["co2_g_per_km"], color="k", ls="--", lw=1.2)
-        ax.annotate(f"weighted {c.weighted['co2_g_per_km']:.1f} g/km", (1.0, c.weighted["co2_g_per_km"]),
-                    xycoords=("axes fraction", "data"), xytext=(4, 0), textcoords="offset points",
-                    ha="left", va="center", fontsize=9)
-    ax.set_ylabel("CO2 (g/km)")
-    ax.set_ylim(0, max(vals) * 1.25 if vals else 1)
-    ax.set_title("CO2 per phase")
-    out["phases"] = _svg(fig)
+    if phases:
+        fig, ax = plt.subplots(figsize=(7.5, 3.4))
+        vals = [c.phases[p]["co2_g_per_km"] for p in phases]
+        bars = ax.bar(phases, vals, color=[_PHASE_COLOURS[p] for p in phases])
+        for b, p in zip(bars, phases):
+            ax.annotate(f"{c.phases[p]['co2_g_per_km']:.1f} g/km\nweight {weights[p]:g}", (b.get_x() + b.get_width() / 2,
+                        b.get_height() * 0.5), ha="center", va="center", fontsize=10, color="white", fontweight="bold")
+        if c.weighted.get("weights"):
+            ax.axhline(c.weighted["co2_g_per_km"], color="k", ls="--", lw=1.2)
+            ax.annotate(f"weighted {c.weighted['co2_g_per_km']:.1f} g/km", (1.0, c.weighted["co2_g_per_km"]),
+                        xycoords=("axes fraction", "data"), xytext=(4, 0), textcoords="offset points",
+                        ha="left", va="center", fontsize=9)
+        ax.set_ylabel("CO2 (g/km)")
+        ax.set_ylim(0, max(vals) * 1.25)
+        ax.set_title("CO2 per phase")
+        out["phases"] = _svg(fig)
 
     if steps is not None and len(steps):
         t = steps["time_s"].to_numpy()
@@ -107,6 +108,21 @@ def _plots(c) -> dict:
         ax.legend(loc="upper left", fontsize=9)
         ax.set_xlim(t[0] - 1, t[-1])
         out["speed"] = _svg(fig)
+
+        frame = getattr(c, "cycle_frame", None)
+        if frame is not None and "altitude_smoothed_m" in frame:
+            rr = c.document["cycle"]["real_road"]
+            fig, ax = plt.subplots(figsize=(10, 3.2))
+            km = frame["distance_m"].to_numpy() / 1000
+            ax.plot(km, frame["altitude_measured_m"], color="#bbb", lw=0.8, label="measured")
+            ax.plot(km, frame["altitude_smoothed_m"], color="#1f4e9c", lw=1.6,
+                    label=f"smoothed over {rr['altitude_smoothing_m']:g} m")
+            ax.set_xlabel("distance (km)")
+            ax.set_ylabel("altitude (m)")
+            ax.legend(loc="best", fontsize=9)
+            ax.set_title(f"Altitude: climb {rr['total_climb_measured_m']:.0f} m measured, "
+                         f"{rr['total_climb_smoothed_m']:.0f} m smoothed")
+            out["altitude"] = _svg(fig)
 
         # Engine operating points over the fuel map (brake-specific fuel consumption).
         eng = (c.vehicle_dict or {}).get("engine", {})
@@ -203,9 +219,12 @@ def html_report(c) -> str:
                  f"<div class=\"figure\"><div class=\"label\">{'weighted' if weighted_run else 'whole-trip'} fuel</div>"
                  f"<div class=\"value\">{econ}</div><div class=\"label\">{econ2}</div></div>"
                  f"<div class=\"figure\"><div class=\"label\">factors urban:rural:motorway</div>"
-                 f"<div class=\"value\">{_e(fs.ratio())}</div><div class=\"label\">{_e(fs.source)}: {_e(fs.label)}</div></div>"
+                 f"<div class=\"value\">{_e(fs.ratio()) if weighted_run else 'not applied'}</div>"
+                 f"<div class=\"label\">{(_e(fs.source) + ': ' + _e(fs.label)) if weighted_run else 'no urban/rural/motorway phases'}"
+                 "</div></div>"
                  "</div>")
-    rows = [("Weighting factors", f"{_e(fs.ratio())} ({_e(fs.source)}, {_e(fs.label)}); why: {_e(fs.rule)}"),
+    rows = [("Weighting factors", f"{_e(fs.ratio())} ({_e(fs.source)}, {_e(fs.label)}); why: {_e(fs.rule)}"
+                                  + ("" if weighted_run else " &mdash; not applied: the log has no urban/rural/motorway phases")),
             ("Loading", f"{_e(ld['basis'])}; payload {ld['payload_kg']:.0f} kg of {ld['max_payload_kg']:.0f} kg"
                         f"{', %d passengers' % ld['passengers'] if ld['passengers'] else ''}; test mass {ld['test_mass_kg']:.0f} kg"),
             ("Road loads", f"{_e(rl['basis'])}; CdA {rl['cda_m2']:.4g} m&sup2; (crosswind correction "
@@ -244,11 +263,13 @@ def html_report(c) -> str:
         wfuel = w["fuel_l_per_100km"] if diesel else w["fuel_kg_per_100km"]
         prow.append(f"<tr><th>weighted</th><th class=\"num\">{total:g}</th><th></th><th></th><th></th>"
                     f"<th class=\"num\">{w['co2_g_per_km']:.2f}</th><th class=\"num\">{_num(wfuel, '.2f')}</th></tr>")
-    parts.append("<h2>Per phase</h2><table><tr><th>phase</th><th>weight</th><th>duration (s)</th><th>distance (km)</th>"
-                 f"<th>mean speed (km/h)</th><th>CO2 (g/km)</th><th>{fuel_head}</th></tr>" + "".join(prow) + "</table>")
+    if prow:
+        parts.append("<h2>Per phase</h2><table><tr><th>phase</th><th>weight</th><th>duration (s)</th><th>distance (km)</th>"
+                     f"<th>mean speed (km/h)</th><th>CO2 (g/km)</th><th>{fuel_head}</th></tr>" + "".join(prow) + "</table>")
     if weighted_run:
         parts.append(f"<p>Weighted CO2 = ({formula}) / {total:g} = <b>{w['co2_g_per_km']:.2f} g/km</b>.</p>")
     for key, heading in (("phases", "CO2 per phase"), ("speed", "Speed: target and driven"),
+                         ("altitude", "Real-road altitude: measured and smoothed"),
                          ("engine", "Engine operating points over the fuel map"), ("gears", "Time in each gear"),
                          ("energy", "Energy per component")):
         if key in plots:

@@ -100,3 +100,28 @@ def test_console_errors_and_external_loads_are_caught(report, tmp_path):
     scripted.write_text(text.replace(policy, "").replace("</body>", "<script>console.error('deliberate')</script></body>"))
     _, console = browse(scripted, tmp_path, "--dump-dom")
     assert len(console) == 1 and "deliberate" in console[0], console
+
+
+def test_bus_and_real_road_reports_load_cleanly(tmp_path):
+    import json
+
+    import numpy as np
+    import pandas as pd
+
+    bus = json.loads(hes.default_vehicle_text())
+    bus["vehicle"].update(category="bus", bus_service="city", max_payload_kg=45 * 65.0)
+    t = np.arange(600.0)
+    v = np.minimum(t, 50.0)
+    s = hes.cycles.distance_m(t, v)
+    log = pd.DataFrame({"time_s": t, "speed_kmh": v,
+                        "altitude_m": 50 + 0.02 * s + np.random.default_rng(3).normal(0, 2, t.size)})
+    for name, c, shown in (("bus", hes.certify(bus), "weighted CO2"),
+                           ("road", hes.certify(cycle=log, real_road=True), "whole-trip CO2")):
+        c.write(tmp_path / name)
+        dom, console = browse(tmp_path / name / "report.html", tmp_path, "--dump-dom")
+        assert console == [], (name, console)
+        parser = _Text()
+        parser.feed(dom)
+        text = " ".join(" ".join(parser.weighted).split())
+        assert f"{c.weighted['co2_g_per_km']:.2f} g/km" in text and shown in text, (name, text)
+    assert "Real-road altitude: measured and smoothed" in dom

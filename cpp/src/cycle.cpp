@@ -122,7 +122,7 @@ Cycle build_cycle(const CycleColumns& c, const std::string& source) {
             if (std::abs(g) * 100 > kMaxGradePercent)
                 throw err("altitude_m", "implies a grade of " + std::to_string(g * 100) + " % between rows " +
                                             std::to_string(i + 1) + " and " + std::to_string(i + 2) +
-                                            " (smooth the altitude signal)");
+                                            " (smooth a measured altitude: hes certify --real-road, hes.cycles.real_road_cycle)");
             cy.grade[i] = g;
         }
         cy.grade[n - 1] = cy.grade[n - 2];

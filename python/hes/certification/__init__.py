@@ -184,12 +184,15 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
             probe["vehicle"].setdefault("cda_m2", 5.0)
     core_vehicle = _core.load_vehicle_json(json.dumps(probe))
 
-    if factors is None:
-        try:
-            factor_set = _weighting.factor_set_for(core_vehicle.category, core_vehicle.max_payload_kg,
-                                                   core_vehicle.bus_service)
-        except _weighting.WeightingError as e:
+    table2_set = None
+    try:
+        table2_set = _weighting.factor_set_for(core_vehicle.category, core_vehicle.max_payload_kg,
+                                               core_vehicle.bus_service)
+    except _weighting.WeightingError as e:
+        if factors is None:
             _input_error(e)
+    if factors is None:
+        factor_set = table2_set
     else:
         try:
             factor_set = _weighting.user_factor_set(factors)
@@ -289,6 +292,7 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
         "vehicle": {"name": core_vehicle.name, "category": core_vehicle.category, "bus_service": core_vehicle.bus_service,
                     "fuel": fuel, "max_payload_kg": float(core_vehicle.max_payload_kg)},
         "factor_set": factor_set.as_dict() | {"ratio": factor_set.ratio()},
+        "table2_factor_set": None if table2_set is None else table2_set.as_dict() | {"ratio": table2_set.ratio()},
         "loading": loading,
         "road_loads": road_record,
         "phases": phases,

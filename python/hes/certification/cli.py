@@ -62,6 +62,9 @@ def certificate_text(c) -> str:
     src = "Table 2" if fs.source == "Table 2" else "user"
     lines.append(f"  factors   {fs.ratio()} (urban:rural:motorway), {src}: {fs.label}")
     lines.append(f"            why: {fs.rule}")
+    t2 = d.get("table2_factor_set")
+    if fs.source != "Table 2" and t2:
+        lines.append(f"            (Table 2 would give {t2['ratio']} for this vehicle: {t2['rule']})")
     ld = c.loading
     lines.append(f"  loading   {ld['basis']}")
     lines.append(f"            payload {ld['payload_kg']:.0f} kg of {ld['max_payload_kg']:.0f} kg"

@@ -85,6 +85,13 @@ def test_user_factors_and_errors():
     with pytest.raises(hes.InputError) as e:
         hes.certify(factors="1:2", record_steps=False)
     assert e.value.field == "factors"
+    for kwargs, field in (({"payload_fraction": "half"}, "payload_fraction"), ({"payload_fraction": 1.5}, "payload_fraction"),
+                          ({"passengers": 2.5}, "passengers"), ({"passengers": "many"}, "passengers"),
+                          ({"vehicle": "/nonexistent/bus.json"}, "vehicle file"), ({"vehicle": "{broken"}, "vehicle file"),
+                          ({"cycle": "/nonexistent/k-whvc.csv"}, "cycle file")):
+        with pytest.raises(hes.InputError) as e:
+            hes.certify(**kwargs)
+        assert e.value.field == field, (kwargs, e.value.field)
 
 
 def flat_cycle(seconds=1200, phases=None):

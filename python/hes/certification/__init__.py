@@ -198,10 +198,20 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
             factor_set = _weighting.user_factor_set(factors)
         except _weighting.WeightingError as e:
             _input_error(e)
-    if payload_fraction is not None and not 0 <= payload_fraction <= 1:
-        _core.raise_input_error("payload_fraction", f"must lie in [0, 1], got {payload_fraction}")
-    if passengers is not None and (int(passengers) != passengers or passengers < 0):
-        _core.raise_input_error("passengers", f"must be a whole number >= 0, got {passengers}")
+    if payload_fraction is not None:
+        try:
+            ok = 0 <= float(payload_fraction) <= 1
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            _core.raise_input_error("payload_fraction", f"must be a number in [0, 1], got {payload_fraction!r}")
+    if passengers is not None:
+        try:
+            ok = int(passengers) == passengers and passengers >= 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            _core.raise_input_error("passengers", f"must be a whole number >= 0, got {passengers!r}")
     loading = _loading(vehicle_dict, core_vehicle, payload_fraction, passengers)
 
     road_record = {"option": road_loads if isinstance(road_loads, str) else "_".join(road_loads), "approximated": []}

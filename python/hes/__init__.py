@@ -13,4 +13,7 @@ from .certification import Certificate, certify
 __version__ = version()
 __all__ = ["InputError", "Result", "simulate", "load_vehicle", "load_cycle", "default_vehicle_text",
            "default_cycle_text", "__version__"]
+from .api import PreparedVehicle, prepare  # noqa: E402  (batch entry: one prepared vehicle, many runs)
+
+__all__ += ["prepare", "PreparedVehicle"]
 __all__ += ["certify", "Certificate", "cycles", "road_loads"]

@@ -1,12 +1,16 @@
-// The vehicle as the simulation uses it: SI units (m, s, kg, N, Nm, rad/s, W, kg/s), every table
-// already validated and turned into a lookup. Built only by load_vehicle_json (vehicle_json.cpp),
-// so validation lives in one place.
+// The vehicle's parameters as the simulation uses them: SI units (m, s, kg, N, Nm, rad/s, W, kg/s),
+// every table already validated and turned into a lookup. Built only by load_vehicle_json
+// (vehicle_json.cpp), so validation lives in one place. Nothing here changes during a run: the
+// per-run state (operating point, engine history, lookup cursors) lives in the simulation, and
+// what is derived from a vehicle and its options once lives in hes/prepared.hpp.
 #pragma once
 
 #include <string>
 #include <vector>
 
-#include "hes/lookup.hpp"
+#include "hes/lookup/curve.hpp"
+#include "hes/lookup/row_map.hpp"
+#include "hes/units.hpp"
 
 namespace hes {
 
@@ -128,18 +132,11 @@ struct Vehicle {
     Retarder retarder;
 };
 
-constexpr double kPassengerMassKg = 65.0;
 // Per-wheel inertia from the tyre diameter D (m) when the file omits wheels_inertia_kgm2:
 // I = a D^b kg m2, least squares on log I over VECTO's declaration Wheels.csv (40 tyres; rms
 // relative residual 17 %, max 55 %), fitted by tools/fit_wheel_inertia.py.
 constexpr double kWheelInertiaFitA = 12.38;
 constexpr double kWheelInertiaFitB = 4.068;
-constexpr double kAirDensity = 1.188;    // kg/m3, paper section 2.2.1
-constexpr double kGravity = 9.81;        // m/s2
-constexpr double kCo2PerDiesel = 3.146;  // kg CO2 per kg diesel, paper section 2.2.3
-constexpr double kCo2PerCng = 2.772;     // kg CO2 per kg CNG (carbon fraction 0.756)
-constexpr double kDieselCarbonPerLitre = 707.0;  // g/L, Korean standard SW_carbon, eq. 20
-constexpr double kCngDensityNormal = 0.7168;     // kg/Nm3, methane at 0 degC and 101.325 kPa
 
 // Parses and validates a native vehicle file (JSON text). Throws InputError naming the field.
 Vehicle load_vehicle_json(const std::string& json_text);

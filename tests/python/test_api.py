@@ -158,3 +158,13 @@ def test_whtc_weights_keyword_renamed():
         old = hes.simulate(whtc_weights=(0.2, 0.3, 0.5), record_steps=False)
     assert new.summary == old.summary
     assert new.document["options"]["whtc_weights_without_phase"] == {"urban": 0.2, "rural": 0.3, "motorway": 0.5}
+
+
+def test_prepare_whtc_keyword_renamed():
+    new = hes.prepare(whtc_weights_outside_phases=(0.2, 0.3, 0.5)).simulate(record_steps=False)
+    with pytest.warns(DeprecationWarning, match="whtc_weights_outside_phases"):
+        old = hes.prepare(whtc_weights=(0.2, 0.3, 0.5)).simulate(record_steps=False)
+    assert new.summary == old.summary
+    with pytest.raises(hes.InputError) as e:
+        hes.prepare(whtc_weights_outside_phases=(1, 1))
+    assert e.value.field == "whtc_weights_outside_phases"

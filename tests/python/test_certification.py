@@ -249,3 +249,20 @@ def test_hes_certify_errors_are_one_line(hes_command, tmp_path):
     assert run(hes_command, "run", "--cycle", flat, "--quiet").returncode == 0
     p = run(hes_command, "certify", "--cycle", flat, "--phase-boundaries", "300", "700", "--quiet")
     assert p.returncode == 0, p.stderr
+
+
+@pytest.mark.parametrize("name,ratio", [("city_bus_cng_11p7l", "9:1:0"), ("city_bus_diesel_9p9l", "9:1:0"),
+                                        ("express_bus_12p7l", "1:2:7"), ("ordinary_bus_medium_6p3l", "1:2:7"),
+                                        ("heavy_rigid_truck_11l", "1.5:3.5:5"), ("light_medium_truck_3p9l", "2:4:4"),
+                                        ("tractor_12p7l", "1:3:6")])
+def test_shipped_fleet_vehicles_get_their_table2_rows(repo, name, ratio):
+    path = repo / "vehicles" / "fleet" / f"{name}.json"
+    if not path.exists():
+        pytest.skip(f"{path} not shipped on this branch")
+    c = hes.certify(path, record_steps=False)
+    assert c.factor_set.ratio() == ratio
+    w = c.factor_set.weights()
+    e = {p: c.result.phases[p]["co2_g_per_km"] for p in w}
+    assert c.weighted["co2_g_per_km"] == pytest.approx(sum(w[p] * e[p] for p in w) / sum(w.values()), rel=1e-12)
+    if c.document["vehicle"]["fuel"] == "cng":
+        assert c.weighted["fuel_economy_km_per_nm3"] == pytest.approx(100 / c.weighted["fuel_nm3_per_100km"])

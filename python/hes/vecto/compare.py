@@ -462,7 +462,7 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
             if model == "vecto":
                 options = {**options, **version_options}
             try:
-                road_run = simulate_on_road(vehicle, cycle, whtc_weights=run.whtc_weights, model=model, model_options=options)
+                road_run = simulate_on_road(vehicle, cycle, whtc_weights_outside_phases=run.whtc_weights, model=model, model_options=options)
             except _core.InputError as e:  # the cycle built from the .vmod: name the .vmod and its row
                 if not e.field.startswith("cycle"):
                     raise

@@ -102,7 +102,7 @@ void register_prepared(py::module_& m) {
             py::gil_scoped_release release;
             return Prepared{hes::prepare(vehicle, o), record(vehicle_input)};
         },
-        py::arg("vehicle"), py::arg("vehicle_input"), py::arg("whtc_weights") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3),
+        py::arg("vehicle"), py::arg("vehicle_input"), py::arg("whtc_weights_outside_phases") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3),
         py::arg("model") = "paper", py::arg("model_options") = ModelOverrides{});
 }
 

@@ -31,7 +31,7 @@ void register_run(py::module_& m) {
         },
         py::arg("vehicle"), py::arg("cycle"), py::arg("inputs"), py::arg("payload_fraction") = -1.0,
         py::arg("passengers") = -1, py::arg("record_steps") = true,
-        py::arg("whtc_weights") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3), py::arg("model") = "paper",
+        py::arg("whtc_weights_outside_phases") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3), py::arg("model") = "paper",
         py::arg("model_options") = ModelOverrides{});
     m.def(
         "run_files",
@@ -50,7 +50,7 @@ void register_run(py::module_& m) {
         },
         py::arg("vehicle_path") = "", py::arg("cycle_path") = "", py::arg("payload_fraction") = -1.0,
         py::arg("passengers") = -1, py::arg("record_steps") = true, py::arg("model") = "paper",
-        py::arg("model_options") = ModelOverrides{}, py::arg("whtc_weights") = std::vector<double>{});
+        py::arg("model_options") = ModelOverrides{}, py::arg("whtc_weights_outside_phases") = std::vector<double>{});
 }
 
 }  // namespace hes_python

@@ -7,6 +7,8 @@
 """
 from ._core import InputError, version
 from .api import Result, default_cycle_text, default_vehicle_text, load_cycle, load_vehicle, simulate
+from . import cycles, road_loads
+from .certification import Certificate, certify
 
 __version__ = version()
 __all__ = ["InputError", "Result", "simulate", "load_vehicle", "load_cycle", "default_vehicle_text",
@@ -14,6 +16,7 @@ __all__ = ["InputError", "Result", "simulate", "load_vehicle", "load_cycle", "de
 from .api import PreparedVehicle, prepare  # noqa: E402  (batch entry: one prepared vehicle, many runs)
 
 __all__ += ["prepare", "PreparedVehicle"]
+__all__ += ["certify", "Certificate", "cycles", "road_loads"]
 from .batch_runs import batch, sweep  # noqa: E402
 from .validation import validate  # noqa: E402
 

@@ -1,22 +1,31 @@
-// hes_bench: median wall time of one simulation from C++ (vehicle and cycle already loaded), with
-// the per-step table and summary-only. Prints one JSON line for benchmarks/run_benchmarks.py.
+// hes_bench: median wall time of one simulation from C++ (vehicle prepared once, cycle loaded),
+// with the per-step table and summary-only; also simulate(vehicle, ...) including preparation,
+// and simulate_many on 1 and 2 threads. Prints one JSON line for benchmarks/run_benchmarks.py.
+//
+//     hes_bench [repeats] [batch_runs]
+//     hes_bench --profile N     # N summary-only runs, nothing else (for callgrind)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
+#include "hes/prepared.hpp"
 #include "hes/run.hpp"
 
 namespace {
 
-double median_s(const hes::Vehicle& v, const hes::Cycle& c, const hes::Options& o, int repeats, double& checksum) {
+using Clock = std::chrono::steady_clock;
+
+template <class F>
+double median_s(int repeats, F&& f) {
     std::vector<double> t;
     for (int i = 0; i < repeats + 3; ++i) {
-        const auto start = std::chrono::steady_clock::now();
-        const hes::Result r = hes::simulate(v, c, o);
-        const auto stop = std::chrono::steady_clock::now();
-        checksum += r.total.co2_g;  // keeps the work observable
+        const auto start = Clock::now();
+        f();
+        const auto stop = Clock::now();
         if (i >= 3) t.push_back(std::chrono::duration<double>(stop - start).count());
     }
     std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
@@ -26,16 +35,30 @@ double median_s(const hes::Vehicle& v, const hes::Cycle& c, const hes::Options& 
 }  // namespace
 
 int main(int argc, char** argv) {
-    const int repeats = argc > 1 ? std::atoi(argv[1]) : 500;
     const hes::Vehicle v = hes::load_vehicle_json(hes::default_vehicle_json());
     const hes::Cycle c = hes::parse_cycle_csv(hes::default_cycle_csv());
+    const auto prepared = hes::prepare(v, {});
     double checksum = 0;
-    hes::Options full, summary_only;
-    summary_only.record_steps = false;
-    const double with_steps = median_s(v, c, full, repeats, checksum);
-    const double without_steps = median_s(v, c, summary_only, repeats, checksum);
+    if (argc > 2 && std::strcmp(argv[1], "--profile") == 0) {
+        const int n = std::atoi(argv[2]);
+        for (int i = 0; i < n; ++i) checksum += hes::simulate(*prepared, c, argc > 3).total.co2_g;
+        std::printf("%.6g\n", checksum);
+        return 0;
+    }
+    const int repeats = argc > 1 ? std::atoi(argv[1]) : 500;
+    const int batch = argc > 2 ? std::atoi(argv[2]) : 10000;
+    const double with_steps = median_s(repeats, [&] { checksum += hes::simulate(*prepared, c, true).total.co2_g; });
+    const double without_steps = median_s(repeats, [&] { checksum += hes::simulate(*prepared, c, false).total.co2_g; });
+    hes::Options o;
+    const double unprepared = median_s(repeats, [&] { checksum += hes::simulate(v, c, o).total.co2_g; });
+    auto wall = [&](unsigned threads) {
+        const std::vector<const hes::Cycle*> cycles(static_cast<std::size_t>(batch), &c);
+        return median_s(2, [&] { checksum += hes::simulate_many(*prepared, cycles, {}, threads, false).back().total.co2_g; });
+    };
+    const double batch1 = wall(1), batch2 = wall(2);
     std::printf("{\"steps\": %zu, \"repeats\": %d, \"median_s_with_steps\": %.9g, \"median_s_summary_only\": %.9g, "
-                "\"checksum\": %.6g}\n",
-                c.steps(), repeats, with_steps, without_steps, checksum);
+                "\"median_s_unprepared_with_steps\": %.9g, \"batch_runs\": %d, \"batch_wall_s_1_thread\": %.9g, "
+                "\"batch_wall_s_2_threads\": %.9g, \"checksum\": %.6g}\n",
+                c.steps(), repeats, with_steps, without_steps, unprepared, batch, batch1, batch2, checksum);
     return 0;
 }

@@ -33,17 +33,6 @@ GearStage GearStage::with_loss_map(double ratio, const std::vector<double>& spee
     return g;
 }
 
-double GearStage::input_torque(double w_in, double t_out, RowMapCursor& c) const {
-    if (!has_map_) return t_out >= 0 ? t_out / (ratio_ * efficiency_) : t_out * efficiency_ / ratio_;
-    // A loss is never negative, whatever the interpolation between rows gives.
-    return std::max(input_by_output_(w_in, t_out, c), t_out / ratio_);
-}
-
-double GearStage::output_torque(double w_in, double t_in, RowMapCursor& c) const {
-    if (!has_map_) return t_in >= 0 ? t_in * ratio_ * efficiency_ : t_in * ratio_ / efficiency_;
-    return (t_in - std::max(0.0, loss_by_input_(w_in, t_in, c))) * ratio_;
-}
-
 double vecto_rolling_resistance(const std::vector<Axle>& axles, double mass_kg) {
     constexpr double beta = 0.9;
     double rrc = 0;

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "control/driver.hpp"
 #include "control/shift_strategy.hpp"
@@ -84,6 +86,12 @@ inline void record_step(double* row, double t1, double dt, double distance_m, do
 #undef HES_RECORD
 }
 
+inline std::uint64_t bits(double x) {
+    std::uint64_t b;
+    std::memcpy(&b, &x, sizeof b);
+    return b;
+}
+
 template <class Shift, class Driver>
 void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driver& driver, bool record_steps, Result& res) {
     const Vehicle& vehicle = *pv.vehicle;
@@ -111,9 +119,14 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
     history.speed = eng.idle_speed;
     double* row = record_steps ? res.steps.data() : nullptr;
 
+    Slope grade(cycle.grade[0]);
+    std::uint64_t grade_bits = bits(cycle.grade[0]);
     for (std::size_t k = 0; k < n; ++k) {
         const double t0 = cycle.time_s[k], dt = cycle.time_s[k + 1] - t0;
-        const Slope grade(cycle.grade[k]);
+        if (bits(cycle.grade[k]) != grade_bits) {  // the trigonometry only when the grade changes
+            grade = Slope(cycle.grade[k]);
+            grade_bits = bits(cycle.grade[k]);
+        }
         const StepInput in{k, t0, v, dt, &grade};
         const double target = driver.target(in);
         double v1 = target;

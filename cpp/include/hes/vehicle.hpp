@@ -5,6 +5,7 @@
 // what is derived from a vehicle and its options once lives in hes/prepared.hpp.
 #pragma once
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -43,9 +44,16 @@ public:
     const RowMap& loss_map() const { return loss_by_input_; }
 
     // Backward: the input torque that yields `output_torque` at input speed `input_speed`.
-    double input_torque(double input_speed, double output_torque, RowMapCursor& c) const;
+    double input_torque(double input_speed, double output_torque, RowMapCursor& c) const {
+        if (!has_map_) return output_torque >= 0 ? output_torque / (ratio_ * efficiency_) : output_torque * efficiency_ / ratio_;
+        // A loss is never negative, whatever the interpolation between rows gives.
+        return std::max(input_by_output_(input_speed, output_torque, c), output_torque / ratio_);
+    }
     // Forward: the output torque for a given input torque.
-    double output_torque(double input_speed, double input_torque, RowMapCursor& c) const;
+    double output_torque(double input_speed, double input_torque, RowMapCursor& c) const {
+        if (!has_map_) return input_torque >= 0 ? input_torque * ratio_ * efficiency_ : input_torque * ratio_ / efficiency_;
+        return (input_torque - std::max(0.0, loss_by_input_(input_speed, input_torque, c))) * ratio_;
+    }
 
 private:
     double ratio_ = 1.0;

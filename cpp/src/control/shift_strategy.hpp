@@ -35,9 +35,9 @@ public:
             gear_ = v0 > 0 ? moving_gear(s, v0, v1, dt, grade) : launch_gear(s, grade);
             last_shift_s_ = t0;
         }
-        op = s.solve(v0, v1, dt, grade, gear_);
+        s.solve_into(op, v0, v1, dt, grade, gear_);
         int chosen = decide(s, op, v0, v1, dt, grade, t0 - last_shift_s_);
-        if (chosen != gear_) op = s.solve(v0, v1, dt, grade, chosen);
+        if (chosen != gear_) s.solve_into(op, v0, v1, dt, grade, chosen);
         if (!op.feasible) {
             // Retry: another gear where engine speed allows, else the highest reachable speed.
             chosen = feasible_gear(s, v0, v1, dt, grade, chosen, op);
@@ -59,14 +59,14 @@ public:
 
     // The nearest gear (current first, then lower, then higher) where the engine can deliver.
     int feasible_gear(Powertrain& s, double v0, double v1, double dt, const Slope& grade, int preferred, OperatingPoint& out) {
-        out = s.solve(v0, v1, dt, grade, preferred);
+        s.solve_into(out, v0, v1, dt, grade, preferred);
         if (out.feasible) return preferred;
         for (int h = preferred - 1; h >= 1; --h) {
-            out = s.solve(v0, v1, dt, grade, h);
+            s.solve_into(out, v0, v1, dt, grade, h);
             if (out.feasible) return h;
         }
         for (int h = preferred + 1; h <= gears(); ++h) {
-            out = s.solve(v0, v1, dt, grade, h);
+            s.solve_into(out, v0, v1, dt, grade, h);
             if (out.feasible) return h;
         }
         return 0;
@@ -170,7 +170,7 @@ public:
     template <class Driver>
     bool step(Powertrain& s, Driver&, const StepInput& in, double& v1, OperatingPoint& op) {
         const int g = c_.gear[in.k];
-        op = s.solve(in.v0, v1, in.dt, *in.grade, g);
+        s.solve_into(op, in.v0, v1, in.dt, *in.grade, g);
         if (!op.feasible) exceeded_ += 1;
         const bool shifted = g != 0 && gear_ != 0 && g != gear_;
         if (g != 0) gear_ = g;

@@ -43,16 +43,26 @@ public:
 
     // gear 0 while moving: neutral (an imposed gear sequence's traction interruption).
     OperatingPoint solve(double v0, double v1, double dt, const Slope& grade, int gear) {
+        OperatingPoint op;
+        solve_into(op, v0, v1, dt, grade, gear);
+        return op;
+    }
+
+    // solve() into an existing point (the hot path: no copy of the point).
+    void solve_into(OperatingPoint& op, double v0, double v1, double dt, const Slope& grade, int gear) {
         StepKinematics k;
         k.v0 = v0, k.v1 = v1, k.dt = dt;
         k.vm = 0.5 * (v0 + v1);
-        if (k.vm <= 0) return standstill();
+        if (k.vm <= 0) {
+            op = standstill();
+            return;
+        }
         k.a = (v1 - v0) / dt;
         k.v_drive = p_.engine.end_of_step ? v1 : k.vm;
         Cursors& cur = st_.cursors;
 
         const RoadForces forces = road_forces(p_.road, k, grade, cur.crosswind);
-        OperatingPoint op;
+        op = OperatingPoint{};
         op.gear = gear;
         book_road_loads(forces, k.v_drive, op);
         const WheelDemand wheel = wheel_demand(p_.road, k, forces, op);
@@ -61,7 +71,10 @@ public:
         const Stage& fd = p_.final_drive;
         const double w_fd_in = final_drive_input_speed(fd, wheel);
         const double t_ret_out = retarder_torque(v_.retarder, RetarderPosition::GearboxOutput, w_fd_in, cur.retarder);
-        if (gear == 0) return neutral(p_, st_, op, wheel, w_fd_in, t_ret_out);
+        if (gear == 0) {
+            neutral(p_, st_, op, wheel, w_fd_in, t_ret_out);
+            return;
+        }
 
         const Stage& gb = p_.gears[gear - 1];
         StageCursor& gb_cur = cur.gears[gear - 1];
@@ -119,7 +132,6 @@ public:
         op.p[kEngineInertia] = t_inertia * w_e;
         op.p_engine = op.engine_torque * w_e;
         op.feasible = op.engine_torque <= op.full_load * (1 + 1e-12) && w_e <= e_.max_speed * (1 + 1e-12);
-        return op;
     }
 
 private:

@@ -75,7 +75,7 @@ if(HES_BUILD_PYTHON)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core cpp/python/module.cpp cpp/python/register_errors.cpp cpp/python/register_fields.cpp
     cpp/python/register_inputs.cpp cpp/python/register_run.cpp cpp/python/register_prepared.cpp)
-  target_link_libraries(_core PRIVATE hes::core)
+  target_link_libraries(_core PRIVATE hes::core nlohmann_json::nlohmann_json)
   target_compile_options(_core PRIVATE -Wall -Wextra)
 endif()
 

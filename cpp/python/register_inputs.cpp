@@ -5,6 +5,7 @@
 
 #include "hes/error.hpp"
 #include "hes/units.hpp"
+#include "hes/vehicle_document.hpp"
 #include "register.hpp"
 
 namespace hes_python {
@@ -15,6 +16,40 @@ std::vector<double> to_vector(const DoubleArray& a) {
     if (a.ndim() != 1) throw hes::InputError("cycle", "columns must be one-dimensional");
     return std::vector<double>(a.data(), a.data() + a.size());
 }
+// A Python object tree (dict, list, str, number, bool, None; numpy scalars and arrays) as a JSON
+// document, without writing JSON text.
+nlohmann::json to_json(const py::handle& o, const std::string& path) {
+    if (o.is_none()) return nullptr;
+    if (PyBool_Check(o.ptr())) return o.cast<bool>();
+    if (PyFloat_Check(o.ptr())) return PyFloat_AS_DOUBLE(o.ptr());
+    if (PyLong_Check(o.ptr())) {
+        int overflow = 0;
+        const long long v = PyLong_AsLongLongAndOverflow(o.ptr(), &overflow);
+        if (overflow) return o.cast<double>();
+        return v;
+    }
+    if (PyUnicode_Check(o.ptr())) return o.cast<std::string>();
+    if (PyDict_Check(o.ptr())) {
+        nlohmann::json j = nlohmann::json::object();
+        for (const auto& item : py::reinterpret_borrow<py::dict>(o)) {
+            if (!PyUnicode_Check(item.first.ptr())) throw hes::InputError(path.empty() ? "vehicle" : path, "keys must be strings");
+            const std::string key = item.first.cast<std::string>();
+            j[key] = to_json(item.second, path.empty() ? key : path + "." + key);
+        }
+        return j;
+    }
+    if (PyList_Check(o.ptr()) || PyTuple_Check(o.ptr())) {
+        nlohmann::json j = nlohmann::json::array();
+        std::size_t i = 0;
+        for (const auto& item : py::reinterpret_borrow<py::sequence>(o))
+            j.push_back(to_json(item, path + "[" + std::to_string(i++) + "]"));
+        return j;
+    }
+    if (py::hasattr(o, "tolist")) return to_json(o.attr("tolist")(), path);  // numpy scalars and arrays
+    throw hes::InputError(path.empty() ? "vehicle" : path,
+                          std::string("cannot be a JSON value (") + Py_TYPE(o.ptr())->tp_name + ")");
+}
+
 }  // namespace
 
 void register_inputs(py::module_& m) {
@@ -55,6 +90,15 @@ void register_inputs(py::module_& m) {
         .def_readonly("phase_names", &hes::Cycle::phase_names);
 
     m.def("load_vehicle_json", &hes::load_vehicle_json, py::arg("text"));
+    m.def(
+        "load_vehicle_dict",
+        [](const py::dict& d) {
+            const nlohmann::json doc = to_json(d, "");
+            py::gil_scoped_release release;
+            // The digest recorded for the input: SHA-256 of the document's compact JSON form.
+            return std::make_pair(hes::load_vehicle_document(doc), hes::sha256_hex(doc.dump()));
+        },
+        py::arg("vehicle"), "Validates a vehicle given as a dict (no JSON text in between); returns it and its digest.");
     m.def("parse_cycle_csv", &hes::parse_cycle_csv, py::arg("text"), py::arg("source") = "cycle");
     m.def(
         "build_cycle",

@@ -14,7 +14,19 @@ void register_run(py::module_& m) {
         .def("summary_text", &hes::summary_text)
         .def("steps_csv", &hes::steps_csv)
         .def("write", [](const hes::RunOutput& o, const std::string& dir) { hes::write_outputs(dir, o); })
-        .def_property_readonly("steps", [](const hes::RunOutput& o) { return o.result.steps; })
+        // The step table as a read-only numpy view (steps x columns, each column contiguous) that
+        // keeps this output alive: no copy.
+        .def_property_readonly("steps",
+                               [](py::object self) {
+                                   const hes::StepTable& s = self.cast<const hes::RunOutput&>().result.steps;
+                                   const auto rows = static_cast<py::ssize_t>(s.rows());
+                                   py::array_t<double> a({rows, static_cast<py::ssize_t>(s.cols())},
+                                                         {static_cast<py::ssize_t>(sizeof(double)),
+                                                          static_cast<py::ssize_t>(sizeof(double)) * rows},
+                                                         s.data(), self);
+                                   py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+                                   return a;
+                               })
         .def_readonly("phase_names", &hes::RunOutput::phase_names)
         .def_property_readonly("step_columns", [](const hes::RunOutput&) { return py::module_::import("hes._core").attr("STEP_COLUMNS"); });
 

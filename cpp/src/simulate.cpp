@@ -75,13 +75,14 @@ void check_cycle(const Cycle& c) {
         throw InputError("cycle", "columns differ in length");
 }
 
-// One row of the step table, from HES_STEP_COLUMNS_* (hes/fields.hpp).
-inline void record_step(double* row, double t1, double dt, double distance_m, double target, double v0, double v1,
+// One row of the step table, from HES_STEP_COLUMNS_* (hes/fields.hpp): column c of this step
+// is at[c * stride] (the table is column-major).
+inline void record_step(double* at, std::size_t stride, double t1, double dt, double distance_m, double target, double v0, double v1,
                         double grade, int phase, const OperatingPoint& op, double fuel_map_rate, double fuel_rate,
                         double co2_rate, double deficit) {
-#define HES_RECORD(id, name, kind, value) row[id] = value;
+#define HES_RECORD(id, name, kind, value) at[id * stride] = value;
     HES_STEP_COLUMNS_HEAD(HES_RECORD)
-    for (int t = 0; t < kEnergyTermCount; ++t) row[kPowerFirst + t] = op.p[t] * 1e-3;
+    for (int t = 0; t < kEnergyTermCount; ++t) at[(kPowerFirst + t) * stride] = op.p[t] * 1e-3;
     HES_STEP_COLUMNS_TAIL(HES_RECORD)
 #undef HES_RECORD
 }
@@ -156,9 +157,8 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         accumulate(phase >= 0 ? res.phases[phase] : res.total, op, dt, step_distance, deficit, fuel_map_rate * dt,
                    fuel_rate * dt, co2_rate * dt, shifted);
         if (row) {
-            record_step(row, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase, op, fuel_map_rate,
+            record_step(row + k, n, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase, op, fuel_map_rate,
                         fuel_rate, co2_rate, deficit);
-            row += kStepColumnCount;
         }
         v = v1;
     }

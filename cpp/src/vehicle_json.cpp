@@ -11,6 +11,7 @@
 #include "hes/error.hpp"
 #include "hes/units.hpp"
 #include "hes/vehicle.hpp"
+#include "hes/vehicle_document.hpp"
 
 namespace hes {
 
@@ -362,6 +363,10 @@ Vehicle load_vehicle_json(const std::string& json_text) {
         const auto pos = what.find("parse error");
         throw InputError("vehicle file", "not valid JSON (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
     }
+    return load_vehicle_document(root);
+}
+
+Vehicle load_vehicle_document(const json& root) {
     if (!root.is_object()) throw InputError("vehicle file", "must be a JSON object");
     check_keys(root, "", {"format", "format_version", "name", "description", "vehicle", "engine", "gearbox",
                           "final_drive", "retarder", "auxiliaries", "source"});

@@ -1,6 +1,7 @@
 """The Python API: hand inputs to the C++ core, wrap its results. No model code lives here."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -34,16 +35,36 @@ def _read(path: os.PathLike | str, role: str) -> bytes:
         _core.raise_input_error(f"{role} file", f'cannot open "{os.fspath(path)}" ({e.strerror})')
 
 
+@functools.lru_cache(maxsize=1)
+def _default_vehicle() -> tuple[_core.Vehicle, tuple[str, str, str]]:
+    """The embedded vehicle, validated once (a _core.Vehicle is immutable from Python)."""
+    text = _core.default_vehicle_json()
+    return _core.load_vehicle_json(text.decode()), ("vehicle", "embedded:" + _core.default_vehicle_name(),
+                                                    _core.sha256_hex(text))
+
+
+@functools.lru_cache(maxsize=1)
+def _default_cycle() -> tuple[_core.Cycle, tuple[str, str, str]]:
+    """The embedded demonstration cycle, parsed once (a _core.Cycle is immutable from Python)."""
+    text = _core.default_cycle_csv()
+    return _core.parse_cycle_csv(text.decode(), "cycle"), ("cycle", "embedded:" + _core.default_cycle_name(),
+                                                           _core.sha256_hex(text))
+
+
 def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, str]]:
     """Vehicle from None (embedded default), a path, a JSON string or a dict; validated in C++.
 
     Returns the vehicle and its input record (role, source, sha256).
     """
     if vehicle is None:
-        text = _core.default_vehicle_json()
-        source = "embedded:" + _core.default_vehicle_name()
-    elif isinstance(vehicle, Mapping):
-        text = json.dumps(vehicle).encode()
+        return _default_vehicle()
+    if isinstance(vehicle, dict):
+        # Converted to a C++ JSON document directly: no JSON text in between. The digest is that of
+        # the document's compact JSON form (keys sorted).
+        v, digest = _core.load_vehicle_dict(vehicle)
+        return v, ("vehicle", "python:dict", digest)
+    if isinstance(vehicle, Mapping):
+        text = json.dumps(dict(vehicle)).encode()
         source = "python:dict"
     elif isinstance(vehicle, str) and vehicle.lstrip().startswith("{"):
         text = vehicle.encode()
@@ -60,9 +81,7 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
     """Cycle from None (embedded demonstration cycle), a CSV path, a DataFrame or a dict of columns
     (time_s, speed_kmh, optional grade_percent or altitude_m, optional phase)."""
     if cycle is None:
-        text = _core.default_cycle_csv()
-        return _core.parse_cycle_csv(text.decode(), "cycle"), ("cycle", "embedded:" + _core.default_cycle_name(),
-                                                               _core.sha256_hex(text))
+        return _default_cycle()
     if isinstance(cycle, (str, os.PathLike)):
         text = _read(cycle, "cycle")
         return _core.parse_cycle_csv(text.decode("utf-8", errors="replace"), "cycle"), (
@@ -116,11 +135,11 @@ class Result:
 def _result(output) -> Result:
     document = json.loads(output.summary_json())
     steps = None
-    array = output.steps
+    array = output.steps  # read-only view of the C++ table, one contiguous array per column
     if array.size:
         names = list(output.phase_names)
         columns = {}
-        for i, name in enumerate(output.step_columns):
+        for i, name in enumerate(_core.STEP_COLUMNS):
             column = array[:, i]
             kind = _COLUMN_KINDS[name]
             if kind == "int":
@@ -129,7 +148,7 @@ def _result(output) -> Result:
                 codes = column.astype(np.int64)
                 column = pd.Categorical.from_codes(codes, categories=names) if names else pd.Categorical([None] * len(codes))
             columns[name] = column
-        steps = pd.DataFrame(columns)
+        steps = pd.DataFrame(columns, copy=False)  # the float columns stay views, no copy
     return Result(summary=document["summary"], phases=document["phases"], steps=steps, document=document, _output=output)
 
 

@@ -35,8 +35,9 @@ struct Summary {
     double ledger_residual_kwh() const;
 };
 
-// One row per step, written row by row in the hot loop, so stored row-major.
-using StepTable = Eigen::Array<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+// One row per step, stored column-major: each column is one contiguous array (Python gets the
+// columns as numpy views without a copy), preallocated and written in place in the hot loop.
+using StepTable = Eigen::Array<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>;
 
 struct Result {
     StepTable steps;             // steps x kStepColumnCount (empty when !record_steps)

@@ -4,6 +4,7 @@
 //
 //     hes_bench [repeats] [batch_runs]
 //     hes_bench --profile N     # N summary-only runs, nothing else (for callgrind)
+//     hes_bench --long N        # one summary-only run of N steps (the demo cycle repeated): time, peak RSS
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <string>
 #include <vector>
+
 
 #include "hes/prepared.hpp"
 #include "hes/run.hpp"
@@ -32,6 +34,36 @@ double median_s(int repeats, F&& f) {
     return t[t.size() / 2];
 }
 
+// Peak resident memory of this process image (VmHWM: reset by exec, unlike ru_maxrss, which
+// keeps the peak of the process that forked us).
+long peak_rss_kb() {
+    std::FILE* f = std::fopen("/proc/self/status", "r");
+    if (!f) return -1;
+    char line[256];
+    long kb = -1;
+    while (std::fgets(line, sizeof line, f))
+        if (std::strncmp(line, "VmHWM:", 6) == 0) kb = std::atol(line + 6);
+    std::fclose(f);
+    return kb;
+}
+
+// The demonstration cycle repeated until it has `steps` steps (each repetition starts from rest).
+hes::Cycle repeated(const hes::Cycle& c, std::size_t steps) {
+    hes::Cycle r;
+    r.phase_names = c.phase_names;
+    const std::size_t n = c.steps();
+    const double period = c.time_s[n] - c.time_s[0] + (c.time_s[1] - c.time_s[0]);
+    r.time_s.reserve(steps + 1), r.speed_mps.reserve(steps + 1), r.grade.reserve(steps + 1), r.phase.reserve(steps + 1);
+    for (std::size_t k = 0; k <= steps; ++k) {
+        const std::size_t i = k % (n + 1);
+        r.time_s.push_back(c.time_s[i] + period * static_cast<double>(k / (n + 1)));
+        r.speed_mps.push_back(c.speed_mps[i]);
+        r.grade.push_back(c.grade[i]);
+        r.phase.push_back(c.phase[i]);
+    }
+    return r;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -43,6 +75,19 @@ int main(int argc, char** argv) {
         const int n = std::atoi(argv[2]);
         for (int i = 0; i < n; ++i) checksum += hes::simulate(*prepared, c, argc > 3).total.co2_g;
         std::printf("%.6g\n", checksum);
+        return 0;
+    }
+    if (argc > 2 && std::strcmp(argv[1], "--long") == 0) {
+        const long rss_start = peak_rss_kb();
+        const hes::Cycle longer = repeated(c, static_cast<std::size_t>(std::atol(argv[2])));
+        const long rss_cycle = peak_rss_kb();
+        const auto start = Clock::now();
+        const hes::Result r = hes::simulate(*prepared, longer, false);
+        const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+        std::printf("{\"steps\": %zu, \"seconds\": %.6g, \"us_per_step\": %.6g, \"peak_rss_kb_before_cycle\": %ld, "
+                    "\"peak_rss_kb_with_cycle\": %ld, \"peak_rss_kb_after_run\": %ld, \"co2_g\": %.9g}\n",
+                    longer.steps(), seconds, seconds / static_cast<double>(longer.steps()) * 1e6, rss_start, rss_cycle,
+                    peak_rss_kb(), r.total.co2_g);
         return 0;
     }
     const int repeats = argc > 1 ? std::atoi(argv[1]) : 500;

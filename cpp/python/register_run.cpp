@@ -14,8 +14,9 @@ void register_run(py::module_& m) {
         .def("summary_text", &hes::summary_text)
         .def("steps_csv", &hes::steps_csv)
         .def("write", [](const hes::RunOutput& o, const std::string& dir) { hes::write_outputs(dir, o); })
-        // The step table as a read-only numpy view (steps x columns, each column contiguous) that
-        // keeps this output alive: no copy.
+        // The step table as a numpy view (steps x columns, each column contiguous) that keeps this
+        // output alive: no copy. Writable, so a DataFrame over it can be edited in place (which
+        // also edits what write() puts in steps.csv).
         .def_property_readonly("steps",
                                [](py::object self) {
                                    const hes::StepTable& s = self.cast<const hes::RunOutput&>().result.steps;
@@ -24,7 +25,6 @@ void register_run(py::module_& m) {
                                                          {static_cast<py::ssize_t>(sizeof(double)),
                                                           static_cast<py::ssize_t>(sizeof(double)) * rows},
                                                          s.data(), self);
-                                   py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
                                    return a;
                                })
         .def_readonly("phase_names", &hes::RunOutput::phase_names)

@@ -116,7 +116,11 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
 
 @dataclass
 class Result:
-    """One simulation: the summary of the whole cycle, one per phase, and the per-step table."""
+    """One simulation: the summary of the whole cycle, one per phase, and the per-step table.
+
+    The float columns of `steps` share memory with the C++ step table (no copy): editing them in
+    place also changes the steps.csv that `write` produces.
+    """
 
     summary: dict
     phases: dict
@@ -132,23 +136,63 @@ class Result:
         return self._output.summary_text()
 
 
+try:  # pandas >= 2.3: a DataFrame straight from its blocks, no per-column inference or copy
+    from pandas.api.internals import create_dataframe_from_blocks as _from_blocks
+except ImportError:  # pragma: no cover - older pandas
+    _from_blocks = None
+
+
+def _float_runs(kinds) -> list[tuple[int, int]]:
+    runs, i = [], 0
+    while i < len(kinds):
+        if kinds[i] != "float":
+            i += 1
+            continue
+        j = i
+        while j < len(kinds) and kinds[j] == "float":
+            j += 1
+        runs.append((i, j))
+        i = j
+    return runs
+
+
+_KINDS = list(_core.STEP_COLUMN_KINDS)
+_FLOAT_RUNS = _float_runs(_KINDS)
+_INT_AT = np.array([i for i, k in enumerate(_KINDS) if k == "int"])
+_PHASE_AT = np.array([i for i, k in enumerate(_KINDS) if k == "phase"])
+_COLUMN_INDEX = pd.Index(list(_core.STEP_COLUMNS))
+
+
+def _steps_frame(array: np.ndarray, phase_names: list[str]) -> pd.DataFrame:
+    """The step table as a DataFrame. The float columns are views of the C++ table (no copy); the
+    integer columns and the phase (categorical) are converted."""
+    if _from_blocks is not None:
+        by_column = array.T  # (columns, steps), C-contiguous: the layout of a pandas block
+        blocks = [(by_column[i:j], np.arange(i, j)) for i, j in _FLOAT_RUNS]
+        blocks.append((by_column[_INT_AT].astype(np.int64), _INT_AT))
+        for p in _PHASE_AT:
+            codes = by_column[p].astype(np.int64)
+            phase = (pd.Categorical.from_codes(codes, dtype=pd.CategoricalDtype(phase_names), validate=False)
+                     if phase_names else pd.Categorical([None] * len(codes)))
+            blocks.append((phase, np.array([p])))
+        return _from_blocks(blocks, index=pd.RangeIndex(array.shape[0]), columns=_COLUMN_INDEX)
+    columns = {}
+    for i, name in enumerate(_core.STEP_COLUMNS):
+        column = array[:, i]
+        kind = _COLUMN_KINDS[name]
+        if kind == "int":
+            column = column.astype(np.int64)
+        elif kind == "phase":
+            codes = column.astype(np.int64)
+            column = pd.Categorical.from_codes(codes, categories=phase_names) if phase_names else pd.Categorical([None] * len(codes))
+        columns[name] = column
+    return pd.DataFrame(columns, copy=False)
+
+
 def _result(output) -> Result:
     document = json.loads(output.summary_json())
-    steps = None
-    array = output.steps  # read-only view of the C++ table, one contiguous array per column
-    if array.size:
-        names = list(output.phase_names)
-        columns = {}
-        for i, name in enumerate(_core.STEP_COLUMNS):
-            column = array[:, i]
-            kind = _COLUMN_KINDS[name]
-            if kind == "int":
-                column = column.astype(np.int64)
-            elif kind == "phase":
-                codes = column.astype(np.int64)
-                column = pd.Categorical.from_codes(codes, categories=names) if names else pd.Categorical([None] * len(codes))
-            columns[name] = column
-        steps = pd.DataFrame(columns, copy=False)  # the float columns stay views, no copy
+    array = output.steps  # a view of the C++ table, one contiguous array per column
+    steps = _steps_frame(array, list(output.phase_names)) if array.size else None
     return Result(summary=document["summary"], phases=document["phases"], steps=steps, document=document, _output=output)
 
 

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -34,37 +35,20 @@ json summary_object(const Summary& s, const RunOutput& out) {
     const double km_per_nm3 = diesel ? NAN : kCngDensityNormal * 1e3 / fuel_g_per_km;
     json j;
     if (!s.phase.empty()) j["phase"] = s.phase;
-    j["steps"] = s.steps;
-    j["duration_s"] = s.duration_s;
-    j["distance_km"] = km;
-    j["mean_speed_kmh"] = s.mean_speed_kmh;
-    j["fuel_map_g"] = s.fuel_map_g;
-    j["fuel_g"] = s.fuel_g;
-    j["fuel_g_per_km"] = fuel_g_per_km;
-    j["fuel_kg_per_100km"] = fuel_g_per_km / 10.0;
-    j["fuel_l_per_100km"] = nan_if(!diesel, 100.0 / km_per_l);
-    j["fuel_economy_km_per_l"] = nan_if(!diesel, km_per_l);
-    j["fuel_nm3_per_100km"] = nan_if(diesel, 100.0 / km_per_nm3);
-    j["fuel_economy_km_per_nm3"] = nan_if(diesel, km_per_nm3);
-    j["co2_g"] = s.co2_g;
-    j["co2_g_per_km"] = co2_g_per_km;
-    j["co2_g_per_tkm"] = nan_if(payload_t <= 0, co2_g_per_km / payload_t);
-    json e;
-    for (int t = 0; t < kEnergyTermCount; ++t) e[energy_term_name(t)] = s.energy_kwh[t];
-    e["engine"] = s.engine_kwh;
-    e["engine_positive"] = s.engine_positive_kwh;
-    e["engine_negative"] = s.engine_negative_kwh;
-    e["ledger_residual"] = s.ledger_residual_kwh();
-    j["energy_kwh"] = e;
-    j["reduced_speed"] = {{"steps", s.reduced_speed_steps},
-                          {"time_s", s.reduced_speed_time_s},
-                          {"distance_km", s.reduced_speed_distance_km},
-                          {"max_deficit_kmh", s.max_speed_deficit_kmh}};
-    j["gear_shifts"] = s.gear_shifts;
-    if (s.phase.empty()) {
-        j["fuel_map_outside_steps"] = s.fuel_map_outside_steps;
-        j["full_load_exceeded_steps"] = s.full_load_exceeded_steps;
-    }
+    const bool total = s.phase.empty();
+    // Generated from HES_SUMMARY_DOCUMENT (hes/fields.hpp), in its order.
+    auto put = [&j](const char* key, const auto& value) {
+        const char* dot = std::strchr(key, '.');
+        if (dot) j[std::string(key, dot)][dot + 1] = value;
+        else j[key] = value;
+    };
+#define HES_DOCUMENT_ENTRY(key, when, value) \
+    if (std::strcmp(#when, "Always") == 0 || total) put(key, value);
+#define HES_DOCUMENT_TERMS(prefix) \
+    for (int t = 0; t < kEnergyTermCount; ++t) j[prefix][energy_term_name(t)] = s.energy_kwh[t];
+    HES_SUMMARY_DOCUMENT(HES_DOCUMENT_ENTRY, HES_DOCUMENT_TERMS)
+#undef HES_DOCUMENT_ENTRY
+#undef HES_DOCUMENT_TERMS
     return j;
 }
 

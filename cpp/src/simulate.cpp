@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include "control/driver.hpp"
 #include "control/shift_strategy.hpp"
@@ -30,43 +31,29 @@ double whtc_factor(const Engine& e, const Options& o, std::string phase) {
     return o.whtc_weight_urban * e.whtc_urban + o.whtc_weight_rural * e.whtc_rural + o.whtc_weight_motorway * e.whtc_motorway;
 }
 
+inline void merge_field(int& into, int v, std::true_type /*sum*/) { into += v; }
+inline void merge_field(double& into, double v, std::true_type /*sum*/) { into += v; }
+inline void merge_field(double& into, double v, std::false_type /*max*/) { into = std::max(into, v); }
+using Sum = std::true_type;
+using Max = std::false_type;
+
+// One step into its phase's summary, from HES_SUMMARY_FIELDS.
 void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance_m, double deficit_mps,
                 double fuel_map_kg, double fuel_kg, double co2_kg, bool shifted) {
-    constexpr double kJtoKwh = kJouleToKwh;
-    s.steps += 1;
-    s.duration_s += dt;
-    s.distance_km += distance_m * 1e-3;
-    s.fuel_map_g += fuel_map_kg * 1e3;
-    s.fuel_g += fuel_kg * 1e3;
-    s.co2_g += co2_kg * 1e3;
-    for (int t = 0; t < kEnergyTermCount; ++t) s.energy_kwh[t] += op.p[t] * dt * kJtoKwh;
-    s.engine_kwh += op.p_engine * dt * kJtoKwh;
-    (op.p_engine > 0 ? s.engine_positive_kwh : s.engine_negative_kwh) += op.p_engine * dt * kJtoKwh;
-    if (deficit_mps > kSpeedTolerance) {
-        s.reduced_speed_steps += 1;
-        s.reduced_speed_time_s += dt;
-        s.reduced_speed_distance_km += distance_m * 1e-3;
-        s.max_speed_deficit_kmh = std::max(s.max_speed_deficit_kmh, deficit_mps * 3.6);
-    }
-    if (shifted) s.gear_shifts += 1;
+    const bool reduced = deficit_mps > kSpeedTolerance;
+    const double e_kwh = op.p_engine * dt * kJouleToKwh;
+    for (int t = 0; t < kEnergyTermCount; ++t) s.energy_kwh[t] += op.p[t] * dt * kJouleToKwh;
+#define HES_ACCUMULATE(name, type, merge, step) merge_field(s.name, step, merge{});
+    HES_SUMMARY_FIELDS(HES_ACCUMULATE)
+#undef HES_ACCUMULATE
+    (void)fuel_map_kg, (void)fuel_kg, (void)co2_kg, (void)shifted, (void)reduced;
 }
 
 void merge(Summary& into, const Summary& s) {
-    into.steps += s.steps;
-    into.duration_s += s.duration_s;
-    into.distance_km += s.distance_km;
-    into.fuel_map_g += s.fuel_map_g;
-    into.fuel_g += s.fuel_g;
-    into.co2_g += s.co2_g;
     for (int t = 0; t < kEnergyTermCount; ++t) into.energy_kwh[t] += s.energy_kwh[t];
-    into.engine_kwh += s.engine_kwh;
-    into.engine_positive_kwh += s.engine_positive_kwh;
-    into.engine_negative_kwh += s.engine_negative_kwh;
-    into.reduced_speed_steps += s.reduced_speed_steps;
-    into.reduced_speed_time_s += s.reduced_speed_time_s;
-    into.reduced_speed_distance_km += s.reduced_speed_distance_km;
-    into.max_speed_deficit_kmh = std::max(into.max_speed_deficit_kmh, s.max_speed_deficit_kmh);
-    into.gear_shifts += s.gear_shifts;
+#define HES_MERGE(name, type, merge, step) merge_field(into.name, s.name, merge{});
+    HES_SUMMARY_FIELDS(HES_MERGE)
+#undef HES_MERGE
 }
 
 void check_cycle(const Cycle& c) {

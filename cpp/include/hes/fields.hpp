@@ -1,7 +1,9 @@
-// The tables every output is generated from: the energy-ledger terms and the per-step columns.
-// A new column is one line here (name with its unit, kind, and the expression that fills it in
-// the step recorder, over the names the recorder has in scope); the CSV writer, the bindings'
-// column list and the Python column types all follow.
+// The tables every output is generated from: the energy-ledger terms, the per-step columns and
+// the summary fields. A new column is one line here (name with its unit, kind, and the expression
+// that fills it in the step recorder, over the names the recorder has in scope); the CSV writer,
+// the bindings' column list and the Python column types all follow. A new summary field is one
+// line in HES_SUMMARY_FIELDS (the Summary member, its per-step accumulation, the merge of phases)
+// and one in HES_SUMMARY_DOCUMENT (its place in summary.json).
 #pragma once
 
 namespace hes {
@@ -70,5 +72,18 @@ const char* step_column_name(int column);  // e.g. "engine_speed_rpm"
 ColumnKind step_column_kind(int column);
 
 constexpr double kSpeedTolerance = 1e-6;  // m/s; below it a speed deficit is round-off
+
+// Summary fields accumulated step by step into the step's phase, then merged over the phases into
+// the cycle: member, type, merge (Sum or Max), the step's contribution. In scope in the
+// accumulator: dt, distance_m, fuel_map_kg, fuel_kg, co2_kg (of this step), deficit_mps, reduced
+// (deficit above tolerance), shifted, op (the operating point), e_kwh (op.p_engine * dt in kWh).
+// The ledger terms (energy_kwh[]) are accumulated alike, from HES_ENERGY_TERMS.
+#define HES_SUMMARY_FIELDS(X)                                                                             X(steps, int, Sum, 1)                                                                                 X(duration_s, double, Sum, dt)                                                                        X(distance_km, double, Sum, distance_m * 1e-3)                                                        X(fuel_map_g, double, Sum, fuel_map_kg * 1e3)  /* before the WHTC correction */                       X(fuel_g, double, Sum, fuel_kg * 1e3)          /* after it; the basis of CO2 and fuel economy */      X(co2_g, double, Sum, co2_kg * 1e3)                                                                   X(engine_kwh, double, Sum, e_kwh)                                                                     X(engine_positive_kwh, double, Sum, op.p_engine > 0 ? e_kwh : 0.0)                                    X(engine_negative_kwh, double, Sum, op.p_engine > 0 ? 0.0 : e_kwh)                                    X(reduced_speed_steps, int, Sum, reduced ? 1 : 0)                                                     X(reduced_speed_time_s, double, Sum, reduced ? dt : 0.0)                                              X(reduced_speed_distance_km, double, Sum, reduced ? distance_m * 1e-3 : 0.0)                          X(max_speed_deficit_kmh, double, Max, reduced ? deficit_mps * 3.6 : 0.0)                              X(gear_shifts, int, Sum, shifted ? 1 : 0)
+
+// summary.json's summary (and each phase): key ("a.b" nests b in object a), when (Always, or
+// TotalOnly: the whole cycle only), value. In scope in the writer: s (the Summary), km,
+// fuel_g_per_km, co2_g_per_km, payload_t, km_per_l, km_per_nm3, diesel. TERMS(prefix) writes
+// prefix.<term> for every ledger term.
+#define HES_SUMMARY_DOCUMENT(X, TERMS)                                                                    X("steps", Always, s.steps)                                                                           X("duration_s", Always, s.duration_s)                                                                 X("distance_km", Always, km)                                                                          X("mean_speed_kmh", Always, s.mean_speed_kmh)                                                         X("fuel_map_g", Always, s.fuel_map_g)                                                                 X("fuel_g", Always, s.fuel_g)                                                                         X("fuel_g_per_km", Always, fuel_g_per_km)                                                             X("fuel_kg_per_100km", Always, fuel_g_per_km / 10.0)                                                  X("fuel_l_per_100km", Always, nan_if(!diesel, 100.0 / km_per_l))                                      X("fuel_economy_km_per_l", Always, nan_if(!diesel, km_per_l))                                         X("fuel_nm3_per_100km", Always, nan_if(diesel, 100.0 / km_per_nm3))                                   X("fuel_economy_km_per_nm3", Always, nan_if(diesel, km_per_nm3))                                      X("co2_g", Always, s.co2_g)                                                                           X("co2_g_per_km", Always, co2_g_per_km)                                                               X("co2_g_per_tkm", Always, nan_if(payload_t <= 0, co2_g_per_km / payload_t))                          TERMS("energy_kwh")                                                                                   X("energy_kwh.engine", Always, s.engine_kwh)                                                          X("energy_kwh.engine_positive", Always, s.engine_positive_kwh)                                        X("energy_kwh.engine_negative", Always, s.engine_negative_kwh)                                        X("energy_kwh.ledger_residual", Always, s.ledger_residual_kwh())                                      X("reduced_speed.steps", Always, s.reduced_speed_steps)                                               X("reduced_speed.time_s", Always, s.reduced_speed_time_s)                                             X("reduced_speed.distance_km", Always, s.reduced_speed_distance_km)                                   X("reduced_speed.max_deficit_kmh", Always, s.max_speed_deficit_kmh)                                   X("gear_shifts", Always, s.gear_shifts)                                                               X("fuel_map_outside_steps", TotalOnly, s.fuel_map_outside_steps)                                      X("full_load_exceeded_steps", TotalOnly, s.full_load_exceeded_steps)
 
 }  // namespace hes

@@ -19,17 +19,15 @@ namespace hes {
 
 enum ClutchState : int { kClutchEngaged = 0, kClutchSlipping = 1, kClutchOpen = 2 };
 
+// The summary of the cycle or of one phase; the accumulated fields come from HES_SUMMARY_FIELDS
+// (hes/fields.hpp).
 struct Summary {
     std::string phase;  // "" for the whole cycle
-    int steps = 0;
-    double duration_s = 0, distance_km = 0, mean_speed_kmh = 0;
-    double fuel_map_g = 0;  // before the WHTC correction
-    double fuel_g = 0;      // after it; the basis of CO2 and fuel economy
-    double co2_g = 0;
+#define HES_SUMMARY_MEMBER(name, type, merge, step) type name = 0;
+    HES_SUMMARY_FIELDS(HES_SUMMARY_MEMBER)
+#undef HES_SUMMARY_MEMBER
+    double mean_speed_kmh = 0;
     double energy_kwh[kEnergyTermCount] = {};
-    double engine_kwh = 0, engine_positive_kwh = 0, engine_negative_kwh = 0;
-    double reduced_speed_time_s = 0, reduced_speed_distance_km = 0, max_speed_deficit_kmh = 0;
-    int reduced_speed_steps = 0, gear_shifts = 0;
     int fuel_map_outside_steps = 0;    // triangulated lookup outside the map: bilinear value used
     int full_load_exceeded_steps = 0;  // imposed gears: steps the engine could not deliver (kept as imposed)
     double ledger_residual_kwh() const;

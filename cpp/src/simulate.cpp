@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
 
 #include "control/driver.hpp"
 #include "control/shift_strategy.hpp"
@@ -28,43 +31,29 @@ double whtc_factor(const Engine& e, const Options& o, std::string phase) {
     return o.whtc_weight_urban * e.whtc_urban + o.whtc_weight_rural * e.whtc_rural + o.whtc_weight_motorway * e.whtc_motorway;
 }
 
+inline void merge_field(int& into, int v, std::true_type /*sum*/) { into += v; }
+inline void merge_field(double& into, double v, std::true_type /*sum*/) { into += v; }
+inline void merge_field(double& into, double v, std::false_type /*max*/) { into = std::max(into, v); }
+using Sum = std::true_type;
+using Max = std::false_type;
+
+// One step into its phase's summary, from HES_SUMMARY_FIELDS.
 void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance_m, double deficit_mps,
                 double fuel_map_kg, double fuel_kg, double co2_kg, bool shifted) {
-    constexpr double kJtoKwh = kJouleToKwh;
-    s.steps += 1;
-    s.duration_s += dt;
-    s.distance_km += distance_m * 1e-3;
-    s.fuel_map_g += fuel_map_kg * 1e3;
-    s.fuel_g += fuel_kg * 1e3;
-    s.co2_g += co2_kg * 1e3;
-    for (int t = 0; t < kEnergyTermCount; ++t) s.energy_kwh[t] += op.p[t] * dt * kJtoKwh;
-    s.engine_kwh += op.p_engine * dt * kJtoKwh;
-    (op.p_engine > 0 ? s.engine_positive_kwh : s.engine_negative_kwh) += op.p_engine * dt * kJtoKwh;
-    if (deficit_mps > kSpeedTolerance) {
-        s.reduced_speed_steps += 1;
-        s.reduced_speed_time_s += dt;
-        s.reduced_speed_distance_km += distance_m * 1e-3;
-        s.max_speed_deficit_kmh = std::max(s.max_speed_deficit_kmh, deficit_mps * 3.6);
-    }
-    if (shifted) s.gear_shifts += 1;
+    const bool reduced = deficit_mps > kSpeedTolerance;
+    const double e_kwh = op.p_engine * dt * kJouleToKwh;
+    for (int t = 0; t < kEnergyTermCount; ++t) s.energy_kwh[t] += op.p[t] * dt * kJouleToKwh;
+#define HES_ACCUMULATE(name, type, merge, step) merge_field(s.name, step, merge{});
+    HES_SUMMARY_FIELDS(HES_ACCUMULATE)
+#undef HES_ACCUMULATE
+    (void)fuel_map_kg, (void)fuel_kg, (void)co2_kg, (void)shifted, (void)reduced;
 }
 
 void merge(Summary& into, const Summary& s) {
-    into.steps += s.steps;
-    into.duration_s += s.duration_s;
-    into.distance_km += s.distance_km;
-    into.fuel_map_g += s.fuel_map_g;
-    into.fuel_g += s.fuel_g;
-    into.co2_g += s.co2_g;
     for (int t = 0; t < kEnergyTermCount; ++t) into.energy_kwh[t] += s.energy_kwh[t];
-    into.engine_kwh += s.engine_kwh;
-    into.engine_positive_kwh += s.engine_positive_kwh;
-    into.engine_negative_kwh += s.engine_negative_kwh;
-    into.reduced_speed_steps += s.reduced_speed_steps;
-    into.reduced_speed_time_s += s.reduced_speed_time_s;
-    into.reduced_speed_distance_km += s.reduced_speed_distance_km;
-    into.max_speed_deficit_kmh = std::max(into.max_speed_deficit_kmh, s.max_speed_deficit_kmh);
-    into.gear_shifts += s.gear_shifts;
+#define HES_MERGE(name, type, merge, step) merge_field(into.name, s.name, merge{});
+    HES_SUMMARY_FIELDS(HES_MERGE)
+#undef HES_MERGE
 }
 
 void check_cycle(const Cycle& c) {
@@ -73,15 +62,22 @@ void check_cycle(const Cycle& c) {
         throw InputError("cycle", "columns differ in length");
 }
 
-// One row of the step table, from HES_STEP_COLUMNS_* (hes/fields.hpp).
-inline void record_step(double* row, double t1, double dt, double distance_m, double target, double v0, double v1,
+// One row of the step table, from HES_STEP_COLUMNS_* (hes/fields.hpp): column c of this step
+// is at[c * stride] (the table is column-major).
+inline void record_step(double* at, std::size_t stride, double t1, double dt, double distance_m, double target, double v0, double v1,
                         double grade, int phase, const OperatingPoint& op, double fuel_map_rate, double fuel_rate,
                         double co2_rate, double deficit) {
-#define HES_RECORD(id, name, kind, value) row[id] = value;
+#define HES_RECORD(id, name, kind, value) at[id * stride] = value;
     HES_STEP_COLUMNS_HEAD(HES_RECORD)
-    for (int t = 0; t < kEnergyTermCount; ++t) row[kPowerFirst + t] = op.p[t] * 1e-3;
+    for (int t = 0; t < kEnergyTermCount; ++t) at[(kPowerFirst + t) * stride] = op.p[t] * 1e-3;
     HES_STEP_COLUMNS_TAIL(HES_RECORD)
 #undef HES_RECORD
+}
+
+inline std::uint64_t bits(double x) {
+    std::uint64_t b;
+    std::memcpy(&b, &x, sizeof b);
+    return b;
 }
 
 template <class Shift, class Driver>
@@ -111,9 +107,14 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
     history.speed = eng.idle_speed;
     double* row = record_steps ? res.steps.data() : nullptr;
 
+    Slope grade(cycle.grade[0]);
+    std::uint64_t grade_bits = bits(cycle.grade[0]);
     for (std::size_t k = 0; k < n; ++k) {
         const double t0 = cycle.time_s[k], dt = cycle.time_s[k + 1] - t0;
-        const Slope grade(cycle.grade[k]);
+        if (bits(cycle.grade[k]) != grade_bits) {  // the trigonometry only when the grade changes
+            grade = Slope(cycle.grade[k]);
+            grade_bits = bits(cycle.grade[k]);
+        }
         const StepInput in{k, t0, v, dt, &grade};
         const double target = driver.target(in);
         double v1 = target;
@@ -143,9 +144,8 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         accumulate(phase >= 0 ? res.phases[phase] : res.total, op, dt, step_distance, deficit, fuel_map_rate * dt,
                    fuel_rate * dt, co2_rate * dt, shifted);
         if (row) {
-            record_step(row, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase, op, fuel_map_rate,
+            record_step(row + k, n, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase, op, fuel_map_rate,
                         fuel_rate, co2_rate, deficit);
-            row += kStepColumnCount;
         }
         v = v1;
     }

@@ -1,6 +1,7 @@
 """The Python API: hand inputs to the C++ core, wrap its results. No model code lives here."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -35,16 +36,36 @@ def _read(path: os.PathLike | str, role: str) -> bytes:
         _core.raise_input_error(f"{role} file", f'cannot open "{os.fspath(path)}" ({e.strerror})')
 
 
+@functools.lru_cache(maxsize=1)
+def _default_vehicle() -> tuple[_core.Vehicle, tuple[str, str, str]]:
+    """The embedded vehicle, validated once (a _core.Vehicle is immutable from Python)."""
+    text = _core.default_vehicle_json()
+    return _core.load_vehicle_json(text.decode()), ("vehicle", "embedded:" + _core.default_vehicle_name(),
+                                                    _core.sha256_hex(text))
+
+
+@functools.lru_cache(maxsize=1)
+def _default_cycle() -> tuple[_core.Cycle, tuple[str, str, str]]:
+    """The embedded demonstration cycle, parsed once (a _core.Cycle is immutable from Python)."""
+    text = _core.default_cycle_csv()
+    return _core.parse_cycle_csv(text.decode(), "cycle"), ("cycle", "embedded:" + _core.default_cycle_name(),
+                                                           _core.sha256_hex(text))
+
+
 def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, str]]:
     """Vehicle from None (embedded default), a path, a JSON string or a dict; validated in C++.
 
     Returns the vehicle and its input record (role, source, sha256).
     """
     if vehicle is None:
-        text = _core.default_vehicle_json()
-        source = "embedded:" + _core.default_vehicle_name()
-    elif isinstance(vehicle, Mapping):
-        text = json.dumps(vehicle).encode()
+        return _default_vehicle()
+    if isinstance(vehicle, dict):
+        # Converted to a C++ JSON document directly: no JSON text in between. The digest is that of
+        # the document's compact JSON form (keys sorted).
+        v, digest = _core.load_vehicle_dict(vehicle)
+        return v, ("vehicle", "python:dict", digest)
+    if isinstance(vehicle, Mapping):
+        text = json.dumps(dict(vehicle)).encode()
         source = "python:dict"
     elif isinstance(vehicle, str) and vehicle.lstrip().startswith("{"):
         text = vehicle.encode()
@@ -61,9 +82,7 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
     """Cycle from None (embedded demonstration cycle), a CSV path, a DataFrame or a dict of columns
     (time_s, speed_kmh, optional grade_percent or altitude_m, optional phase)."""
     if cycle is None:
-        text = _core.default_cycle_csv()
-        return _core.parse_cycle_csv(text.decode(), "cycle"), ("cycle", "embedded:" + _core.default_cycle_name(),
-                                                               _core.sha256_hex(text))
+        return _default_cycle()
     if isinstance(cycle, (str, os.PathLike)):
         text = _read(cycle, "cycle")
         return _core.parse_cycle_csv(text.decode("utf-8", errors="replace"), "cycle"), (
@@ -98,7 +117,11 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
 
 @dataclass
 class Result:
-    """One simulation: the summary of the whole cycle, one per phase, and the per-step table."""
+    """One simulation: the summary of the whole cycle, one per phase, and the per-step table.
+
+    The float columns of `steps` share memory with the C++ step table (no copy): editing them in
+    place also changes the steps.csv that `write` produces.
+    """
 
     summary: dict
     phases: dict
@@ -114,23 +137,63 @@ class Result:
         return self._output.summary_text()
 
 
+try:  # pandas >= 2.3: a DataFrame straight from its blocks, no per-column inference or copy
+    from pandas.api.internals import create_dataframe_from_blocks as _from_blocks
+except ImportError:  # pragma: no cover - older pandas
+    _from_blocks = None
+
+
+def _float_runs(kinds) -> list[tuple[int, int]]:
+    runs, i = [], 0
+    while i < len(kinds):
+        if kinds[i] != "float":
+            i += 1
+            continue
+        j = i
+        while j < len(kinds) and kinds[j] == "float":
+            j += 1
+        runs.append((i, j))
+        i = j
+    return runs
+
+
+_KINDS = list(_core.STEP_COLUMN_KINDS)
+_FLOAT_RUNS = _float_runs(_KINDS)
+_INT_AT = np.array([i for i, k in enumerate(_KINDS) if k == "int"])
+_PHASE_AT = np.array([i for i, k in enumerate(_KINDS) if k == "phase"])
+_COLUMN_INDEX = pd.Index(list(_core.STEP_COLUMNS))
+
+
+def _steps_frame(array: np.ndarray, phase_names: list[str]) -> pd.DataFrame:
+    """The step table as a DataFrame. The float columns are views of the C++ table (no copy); the
+    integer columns and the phase (categorical) are converted."""
+    if _from_blocks is not None:
+        by_column = array.T  # (columns, steps), C-contiguous: the layout of a pandas block
+        blocks = [(by_column[i:j], np.arange(i, j)) for i, j in _FLOAT_RUNS]
+        blocks.append((by_column[_INT_AT].astype(np.int64), _INT_AT))
+        for p in _PHASE_AT:
+            codes = by_column[p].astype(np.int64)
+            phase = (pd.Categorical.from_codes(codes, dtype=pd.CategoricalDtype(phase_names), validate=False)
+                     if phase_names else pd.Categorical([None] * len(codes)))
+            blocks.append((phase, np.array([p])))
+        return _from_blocks(blocks, index=pd.RangeIndex(array.shape[0]), columns=_COLUMN_INDEX)
+    columns = {}
+    for i, name in enumerate(_core.STEP_COLUMNS):
+        column = array[:, i]
+        kind = _COLUMN_KINDS[name]
+        if kind == "int":
+            column = column.astype(np.int64)
+        elif kind == "phase":
+            codes = column.astype(np.int64)
+            column = pd.Categorical.from_codes(codes, categories=phase_names) if phase_names else pd.Categorical([None] * len(codes))
+        columns[name] = column
+    return pd.DataFrame(columns, copy=False)
+
+
 def _result(output) -> Result:
     document = json.loads(output.summary_json())
-    steps = None
-    array = output.steps
-    if array.size:
-        names = list(output.phase_names)
-        columns = {}
-        for i, name in enumerate(output.step_columns):
-            column = array[:, i]
-            kind = _COLUMN_KINDS[name]
-            if kind == "int":
-                column = column.astype(np.int64)
-            elif kind == "phase":
-                codes = column.astype(np.int64)
-                column = pd.Categorical.from_codes(codes, categories=names) if names else pd.Categorical([None] * len(codes))
-            columns[name] = column
-        steps = pd.DataFrame(columns)
+    array = output.steps  # a view of the C++ table, one contiguous array per column
+    steps = _steps_frame(array, list(output.phase_names)) if array.size else None
     return Result(summary=document["summary"], phases=document["phases"], steps=steps, document=document, _output=output)
 
 

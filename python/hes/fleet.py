@@ -139,32 +139,52 @@ def read_fleet(path) -> pd.DataFrame:
     return df
 
 
-def _certified(vehicle_path: str, cycle, model: str) -> dict:
-    """The vehicle's certified figures: standard loading, the cycle's phases weighted with its
-    Table 2 factor set."""
+def _phases_of(row) -> dict:
+    """Per-phase summaries of a batch result row (flattened columns "urban.co2_g_per_km", ...)."""
+    phases = {}
+    for name, value in row.items():
+        phase, dot, quantity = str(name).partition(".")
+        if dot and phase.lower() in ("urban", "rural", "motorway") and "." not in quantity:
+            phases.setdefault(phase, {})[quantity] = value
+    return phases
+
+
+def emission_factors(fleet: pd.DataFrame, cycle=None, model: str = "paper", workers=None) -> pd.DataFrame:
+    """Per fleet row: the vehicle's certified CO2 g/km (E of eq. 21 before the share average):
+    standard loading, the cycle's phases weighted with the vehicle's Table 2 factor set. The
+    runs go through hes.batch (each distinct vehicle prepared once, runs in parallel)."""
     from . import api
+    from .batch_runs import batch
 
-    v, _ = api.load_vehicle(vehicle_path)
-    factors = factor_set_for(v.category, v.max_payload_kg, v.bus_service)
-    r = api.simulate(vehicle_path, cycle, payload_fraction=STANDARD_PAYLOAD_FRACTION, record_steps=False, model=model)
-    w = weighted(r.phases, factors, v.fuel)
-    return {"fuel_type": v.fuel, "factor_set": factors.name, "factors": factors.ratio(),
-            "co2_g_per_km": w["co2_g_per_km"], "vehicle_name": v.name}
-
-
-def emission_factors(fleet: pd.DataFrame, cycle=None, model: str = "paper") -> pd.DataFrame:
-    """Per fleet row: the vehicle's certified CO2 g/km (E of eq. 21 before the share average)."""
-    rows = []
     label = fleet.attrs.get("source", "fleet")
+    vehicles = {}
     for i, r in fleet.iterrows():
+        if r["vehicle"] not in vehicles:
+            v, _ = api.load_vehicle(r["vehicle"])
+            try:
+                factors = factor_set_for(v.category, v.max_payload_kg, v.bus_service)
+            except WeightingError as e:
+                _input_error(f"{label}: row {i + 2}: {r['vehicle']}: {e.field}", e.reason)
+            vehicles[r["vehicle"]] = (v, factors)
+        if r["fuel"] and r["fuel"] != vehicles[r["vehicle"]][0].fuel:
+            _input_error(f"{label}: row {i + 2}: fuel", f'says {r["fuel"]}, the vehicle file says {vehicles[r["vehicle"]][0].fuel}')
+    paths = list(vehicles)
+    runs = [{"vehicle": path, "cycle": None if cycle is None else os.fspath(cycle),
+             "payload_fraction": STANDARD_PAYLOAD_FRACTION, "model": model} for path in paths]
+    results = batch(runs, workers=workers, progress=False)
+    certified = {}
+    for path, (_, row) in zip(paths, results.iterrows()):
+        if row["status"] != "ok":
+            _input_error(f"{label}: {path}", str(row["error"]))
+        v, factors = vehicles[path]
         try:
-            c = _certified(r["vehicle"], cycle, model)
+            w = weighted(_phases_of(row), factors, v.fuel)
         except WeightingError as e:
-            _input_error(f"{label}: row {i + 2}: {r['vehicle']}: {e.field}", e.reason)
-        if r["fuel"] and r["fuel"] != c["fuel_type"]:
-            _input_error(f"{label}: row {i + 2}: fuel", f'says {r["fuel"]}, the vehicle file says {c["fuel_type"]}')
-        rows.append({"type": r["type"], "vehicle": r["vehicle"], "share": r["share"], **c})
-    out = pd.DataFrame(rows)
+            _input_error(f"{e.field}", f"{e.reason} (certification cycle of the fleet)")
+        certified[path] = {"fuel_type": v.fuel, "factor_set": factors.name, "factors": factors.ratio(),
+                           "co2_g_per_km": w["co2_g_per_km"], "vehicle_name": v.name}
+    out = pd.DataFrame([{"type": r["type"], "vehicle": r["vehicle"], "share": r["share"], **certified[r["vehicle"]]}
+                        for _, r in fleet.iterrows()])
     out["share_in_type"] = out["share"] / out.groupby("type")["share"].transform("sum")
     return out
 
@@ -281,11 +301,12 @@ def inventory(factors: pd.DataFrame, stats: pd.DataFrame, years=None) -> pd.Data
     return rows[cols].sort_values(["year", "type", "fuel"]).reset_index(drop=True)
 
 
-def fleet(fleet_file, cycle=None, *, vkt=None, registrations=None, years=None, model: str = "paper") -> FleetInventory:
+def fleet(fleet_file, cycle=None, *, vkt=None, registrations=None, years=None, model: str = "paper",
+          workers=None) -> FleetInventory:
     """The inventory of a fleet file over the statistics' years (default: the paper's 2015-2020)."""
     stats = statistics(vkt, registrations)
     f = read_fleet(fleet_file)
-    factors = emission_factors(f, cycle, model)
+    factors = emission_factors(f, cycle, model, workers)
     inv = inventory(factors, stats, years)
     sources = dict(stats.attrs.get("sources", {}))
     sources["cycle"] = os.fspath(cycle) if cycle is not None else "embedded demonstration cycle (synthetic, not the K-WHVC)"

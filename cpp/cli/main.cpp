@@ -1,6 +1,9 @@
 // hes_cli: the standalone command line. Same options, same files and the same numbers as the
 // Python `hes run`, because both call hes::run and hes::write_outputs.
 #include <algorithm>
+#include <cerrno>
+#include <csignal>
+#include <cstring>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -11,7 +14,18 @@
 #include "hes/error.hpp"
 #include "hes/run.hpp"
 
+namespace {
+// Exit code after writing standard output: 0, or 4 when it could not be written (a full device).
+int flush_stdout() {
+    errno = 0;
+    if (std::fflush(stdout) == 0 && !std::ferror(stdout)) return 0;
+    std::fprintf(stderr, "hes_cli: error: cannot write standard output (%s)\n", errno ? std::strerror(errno) : "write failed");
+    return 4;
+}
+}  // namespace
+
 int main(int argc, char** argv) {
+    std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit is a failed write (exit 4), not a killed process
     std::vector<std::string> args(argv + 1, argv + argc);
     if (!args.empty() && args[0] == "run") args.erase(args.begin());  // `hes_cli run ...` == `hes run ...`
     std::reverse(args.begin(), args.end());                          // CLI11 takes them reversed
@@ -20,16 +34,17 @@ int main(int argc, char** argv) {
     hes::RunRequest rq;
     std::string out_dir;
     bool no_steps = false, quiet = false;
-    double payload_fraction = -1;
-    int passengers = -1;
+    double payload_fraction = 0, passengers = 0;  // used only when given (hes::check_loading checks them)
+    std::string vehicle_path, cycle_path;
     std::string model = "paper";
     std::vector<std::string> model_options;
     std::vector<double> whtc_weights;
-    app.add_option("vehicle", rq.vehicle_path, "vehicle file (JSON); default: the embedded generic 6.3 l truck");
-    app.add_option("--cycle", rq.cycle_path, "cycle file (CSV); default: the embedded demonstration cycle");
+    CLI::Option* vehicle_opt = app.add_option("vehicle", vehicle_path, "vehicle file (JSON); default: the embedded generic 6.3 l truck");
+    CLI::Option* cycle_opt = app.add_option("--cycle", cycle_path, "cycle file (CSV); default: the embedded demonstration cycle");
     app.add_option("--out", out_dir, "directory for summary.json and steps.csv");
-    app.add_option("--payload-fraction", payload_fraction, "payload as a fraction of the maximum payload (0..1)");
-    app.add_option("--passengers", passengers, "number of passengers at 65 kg each");
+    CLI::Option* payload_opt =
+        app.add_option("--payload-fraction", payload_fraction, "payload as a fraction of the maximum payload (0..1)");
+    CLI::Option* passengers_opt = app.add_option("--passengers", passengers, "number of passengers at 65 kg each (0..1000)");
     app.add_option("--model", model, "model preset: paper (the HES paper, default) or vecto (VECTO 3.0.1 parity)");
     app.add_option("--option", model_options, "model option KEY=VALUE over the preset (repeatable), e.g. fuel_map=bilinear");
     std::vector<double> whtc_weights_deprecated;
@@ -40,7 +55,7 @@ int main(int argc, char** argv) {
     app.add_option("--whtc-weights", whtc_weights_deprecated, "")->expected(3)->group("");  // old name, deprecated
     app.add_flag("--no-steps", no_steps, "summary only: do not record or write the per-step table");
     app.add_flag("--quiet", quiet, "do not print the summary");
-    app.add_flag_callback("--version", [] { std::printf("hes %s\n", hes::version()); std::exit(0); }, "print the version");
+    app.add_flag_callback("--version", [] { std::printf("hes %s\n", hes::version()); std::exit(flush_stdout()); }, "print the version");
     try {
         app.parse(args);
     } catch (const CLI::CallForHelp& e) {
@@ -50,8 +65,11 @@ int main(int argc, char** argv) {
         return 2;
     }
     try {
-        rq.loading.payload_fraction = payload_fraction;
-        rq.loading.passengers = passengers;
+        if (vehicle_opt->count()) rq.vehicle_path = vehicle_path;  // "" given is refused by hes::run
+        if (cycle_opt->count()) rq.cycle_path = cycle_path;
+        if (payload_opt->count()) rq.loading.payload_fraction = payload_fraction;
+        if (passengers_opt->count()) rq.loading.passengers = passengers;
+        hes::check_loading(rq.loading);  // before any file is read
         rq.options.record_steps = !no_steps;
         std::vector<std::pair<std::string, std::string>> overrides;
         for (const std::string& kv : model_options) {
@@ -70,9 +88,16 @@ int main(int argc, char** argv) {
         const hes::RunOutput out = hes::run(rq);
         if (!out_dir.empty()) hes::write_outputs(out_dir, out);
         if (!quiet) std::fputs(hes::summary_text(out).c_str(), stdout);
+        return flush_stdout();
     } catch (const hes::InputError& e) {
         std::fprintf(stderr, "hes_cli: error: %s\n", e.what());
         return 2;
+    } catch (const hes::OutputError& e) {
+        std::fprintf(stderr, "hes_cli: error: %s\n", e.what());
+        return 4;
+    } catch (const hes::DivergedError& e) {
+        std::fprintf(stderr, "hes_cli: internal error: %s\n", e.what());
+        return 3;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "hes_cli: internal error: %s\n", e.what());
         return 3;

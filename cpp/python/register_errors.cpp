@@ -6,6 +6,10 @@ namespace hes_python {
 
 void register_errors(py::module_& m) {
     static py::exception<hes::InputError> input_error(m, "InputError", PyExc_ValueError);
+    // An output that could not be written (exit 4) is an OSError; a diverged result (exit 3) a
+    // RuntimeError (docs/robustness.md).
+    py::register_exception<hes::OutputError>(m, "OutputError", PyExc_OSError);
+    py::register_exception<hes::DivergedError>(m, "DivergedError", PyExc_RuntimeError);
     py::register_exception_translator([](std::exception_ptr p) {
         try {
             if (p) std::rethrow_exception(p);

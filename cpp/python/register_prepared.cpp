@@ -33,13 +33,20 @@ hes::Variant variant_from(const py::dict& d, const std::string& where) {
         const std::string key = py::str(item.first);
         const std::string field = where.empty() ? key : where + "." + key;
         if (item.second.is_none()) continue;
-        if (key == "payload_fraction") {
-            x.payload_fraction = number(item.second, field);
-            if (!(x.payload_fraction >= 0 && x.payload_fraction <= 1)) throw hes::InputError(field, "must lie in [0, 1]");
-        } else if (key == "passengers") {
-            const double p = number(item.second, field);
-            if (p != std::floor(p) || p < 0 || p > 1000) throw hes::InputError(field, "must be a whole number in [0, 1000]");
-            x.passengers = static_cast<int>(p);
+        if (key == "payload_fraction" || key == "passengers") {
+            // The command lines' and hes.simulate's check and message (hes::check_loading).
+            if (!py::isinstance<py::int_>(item.second) && !py::isinstance<py::float_>(item.second))
+                throw hes::InputError(field, "must be a number");
+            const double v = item.second.cast<double>();
+            hes::LoadingOverride o;
+            (key == "passengers" ? o.passengers : o.payload_fraction) = v;
+            try {
+                hes::check_loading(o);
+            } catch (const hes::InputError& e) {
+                throw hes::InputError(field, e.reason());
+            }
+            if (key == "passengers") x.passengers = static_cast<int>(v);
+            else x.payload_fraction = v;
         } else if (key == "cda_m2") {
             x.cda_m2 = number(item.second, field);
             if (!(x.cda_m2 >= 0.1 && x.cda_m2 <= 30)) throw hes::InputError(field, "must lie in [0.1, 30]");

@@ -3,6 +3,8 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <optional>
+
 #include "hes/error.hpp"
 #include "register.hpp"
 
@@ -32,8 +34,8 @@ void register_run(py::module_& m) {
 
     m.def(
         "run_loaded",
-        [](const hes::Vehicle& vehicle, const hes::Cycle& cycle, const std::vector<InputTuple>& inputs, double payload_fraction,
-           int passengers, bool record_steps, std::tuple<double, double, double> whtc, const std::string& model,
+        [](const hes::Vehicle& vehicle, const hes::Cycle& cycle, const std::vector<InputTuple>& inputs,
+           std::optional<double> payload_fraction, std::optional<double> passengers, bool record_steps, std::tuple<double, double, double> whtc, const std::string& model,
            const ModelOverrides& model_options) {
             std::vector<hes::InputRecord> records;
             for (const auto& t : inputs) records.push_back(record(t));
@@ -41,14 +43,21 @@ void register_run(py::module_& m) {
             py::gil_scoped_release release;  // the simulation touches no Python object
             return hes::run_loaded(vehicle, cycle, std::move(records), {payload_fraction, passengers}, o);
         },
-        py::arg("vehicle"), py::arg("cycle"), py::arg("inputs"), py::arg("payload_fraction") = -1.0,
-        py::arg("passengers") = -1, py::arg("record_steps") = true,
+        py::arg("vehicle"), py::arg("cycle"), py::arg("inputs"), py::arg("payload_fraction") = py::none(),
+        py::arg("passengers") = py::none(), py::arg("record_steps") = true,
         py::arg("whtc_weights_outside_phases") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3), py::arg("model") = "paper",
         py::arg("model_options") = ModelOverrides{});
     m.def(
+        "check_loading",
+        [](std::optional<double> payload_fraction, std::optional<double> passengers) {
+            hes::check_loading({payload_fraction, passengers});
+        },
+        py::arg("payload_fraction") = py::none(), py::arg("passengers") = py::none(),
+        "The loading overrides' rule (payload_fraction in [0, 1], passengers whole in [0, 1000]); InputError otherwise.");
+    m.def(
         "run_files",
-        [](const std::string& vehicle_path, const std::string& cycle_path, double payload_fraction, int passengers,
-           bool record_steps, const std::string& model, const ModelOverrides& model_options, const std::vector<double>& whtc) {
+        [](std::optional<std::string> vehicle_path, std::optional<std::string> cycle_path,
+           std::optional<double> payload_fraction, std::optional<double> passengers, bool record_steps, const std::string& model, const ModelOverrides& model_options, const std::vector<double>& whtc) {
             hes::RunRequest rq;
             rq.vehicle_path = vehicle_path;
             rq.cycle_path = cycle_path;
@@ -60,8 +69,8 @@ void register_run(py::module_& m) {
             py::gil_scoped_release release;
             return hes::run(rq);
         },
-        py::arg("vehicle_path") = "", py::arg("cycle_path") = "", py::arg("payload_fraction") = -1.0,
-        py::arg("passengers") = -1, py::arg("record_steps") = true, py::arg("model") = "paper",
+        py::arg("vehicle_path") = py::none(), py::arg("cycle_path") = py::none(), py::arg("payload_fraction") = py::none(),
+        py::arg("passengers") = py::none(), py::arg("record_steps") = true, py::arg("model") = "paper",
         py::arg("model_options") = ModelOverrides{}, py::arg("whtc_weights_outside_phases") = std::vector<double>{});
 }
 

@@ -151,7 +151,10 @@ std::shared_ptr<const PreparedVehicle> prepare(const PreparedVehicle& base, cons
 Vehicle apply_variant(const Vehicle& vehicle, const Variant& x) {
     check_variant(x);
     Vehicle v = vehicle;
-    apply_loading(v, {x.payload_fraction, x.passengers});
+    LoadingOverride loading;  // a Variant's negative loading means "keep the vehicle's" (check_variant)
+    if (x.payload_fraction >= 0) loading.payload_fraction = x.payload_fraction;
+    if (x.passengers >= 0) loading.passengers = x.passengers;
+    apply_loading(v, loading);
     if (x.cda_m2 > 0) {
         v.cda_m2 = x.cda_m2;
         if (v.crosswind_model == "vecto_declaration") v.crosswind_factor = vecto_crosswind_factor(v.category, v.cda_m2);

@@ -2,10 +2,14 @@
 
 #include <charconv>
 #include <cmath>
+#include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -60,6 +64,37 @@ void append_number(std::string& out, double v) {
 
 }  // namespace
 
+void check_finite(const RunOutput& out) {
+    auto check_summary = [](const Summary& s) {
+        const std::string where = s.phase.empty() ? "summary" : "phases." + s.phase;
+        auto bad = [&](const std::string& name, double x) {
+            if (!std::isfinite(x)) {
+                std::string value = std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf");
+                throw DivergedError(where + "." + name + " is " + value +
+                                    ": the simulation diverged (an input far outside the physical range?); no result written");
+            }
+        };
+#define HES_CHECK_FIELD(name, type, merge, expr) bad(#name, static_cast<double>(s.name));
+        HES_SUMMARY_FIELDS(HES_CHECK_FIELD)
+#undef HES_CHECK_FIELD
+        bad("mean_speed_kmh", s.mean_speed_kmh);
+        for (int t = 0; t < kEnergyTermCount; ++t) bad(std::string("energy_kwh.") + energy_term_name(t), s.energy_kwh[t]);
+    };
+    const StepTable& st = out.result.steps;
+    for (Eigen::Index i = 0; i < st.rows(); ++i)  // the earliest step that diverged
+        for (int c = 0; c < kStepColumnCount && c < st.cols(); ++c)
+            if (!std::isfinite(st(i, c))) {
+                const double x = st(i, c), t = st(i, 0);
+                char buf[96];
+                std::snprintf(buf, sizeof buf, " at step %ld (time_s %g)", static_cast<long>(i) + 1, t);
+                throw DivergedError(std::string("steps.") + step_column_name(c) + " is " +
+                                    (std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf")) + buf +
+                                    ": the simulation diverged (an input far outside the physical range?); no result written");
+            }
+    check_summary(out.result.total);
+    for (const Summary& p : out.result.phases) check_summary(p);
+}
+
 RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecord> inputs, const LoadingOverride& loading,
                      const Options& options) {
     apply_loading(vehicle, loading);
@@ -68,6 +103,7 @@ RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecor
     out.vehicle = std::move(vehicle);
     out.phase_names = cycle.phase_names;
     out.inputs = std::move(inputs);
+    check_finite(out);
     return out;
 }
 
@@ -85,6 +121,7 @@ RunOutput run_prepared(const PreparedVehicle& prepared, const Cycle& cycle, std:
     }
     out.phase_names = cycle.phase_names;
     out.inputs = std::move(inputs);
+    check_finite(out);
     return out;
 }
 
@@ -101,6 +138,7 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
         o.result = std::move(results[i]);
         o.phase_names = cycles[c]->phase_names;
         o.inputs = {vehicle_input, cycle_inputs[c]};
+        check_finite(o);
         out[i] = summary_json(o);
     }
     return out;
@@ -108,11 +146,14 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
 
 RunOutput run(const RunRequest& rq) {
     std::vector<InputRecord> inputs;
-    const std::string vehicle_text = rq.vehicle_path.empty() ? default_vehicle_json() : read_input_file(rq.vehicle_path, "vehicle");
-    inputs.push_back({"vehicle", rq.vehicle_path.empty() ? std::string("embedded:") + default_vehicle_name() : rq.vehicle_path,
+    // A given path is a path: "" is refused, never taken for "the embedded default".
+    if (rq.vehicle_path && rq.vehicle_path->empty()) throw InputError("vehicle file", "empty path");
+    if (rq.cycle_path && rq.cycle_path->empty()) throw InputError("cycle file", "empty path");
+    const std::string vehicle_text = !rq.vehicle_path ? default_vehicle_json() : read_input_file(*rq.vehicle_path, "vehicle");
+    inputs.push_back({"vehicle", !rq.vehicle_path ? std::string("embedded:") + default_vehicle_name() : *rq.vehicle_path,
                       sha256_hex(vehicle_text)});
-    const std::string cycle_text = rq.cycle_path.empty() ? default_cycle_csv() : read_input_file(rq.cycle_path, "cycle");
-    inputs.push_back({"cycle", rq.cycle_path.empty() ? std::string("embedded:") + default_cycle_name() : rq.cycle_path,
+    const std::string cycle_text = !rq.cycle_path ? default_cycle_csv() : read_input_file(*rq.cycle_path, "cycle");
+    inputs.push_back({"cycle", !rq.cycle_path ? std::string("embedded:") + default_cycle_name() : *rq.cycle_path,
                       sha256_hex(cycle_text)});
     Vehicle vehicle = load_vehicle_json(vehicle_text);
     const Cycle cycle = parse_cycle_csv(cycle_text, "cycle");
@@ -191,18 +232,68 @@ std::string steps_csv(const RunOutput& out) {
     return csv;
 }
 
+namespace {
+
+std::string errno_text(int e) { return e ? std::strerror(e) : "write failed"; }
+
+// Writes text to path (a temporary for `shown`) with every step checked; on failure removes the
+// file and throws OutputError naming `shown`.
+void write_checked(const std::filesystem::path& path, const std::string& text, const std::filesystem::path& shown) {
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) throw OutputError("cannot write \"" + shown.string() + "\" (" + errno_text(errno) + ")");
+    int err = 0;
+    errno = 0;
+    if (std::fwrite(text.data(), 1, text.size(), f) != text.size()) err = errno ? errno : EIO;
+    if (std::fflush(f) != 0 && !err) err = errno ? errno : EIO;
+    if (std::fclose(f) != 0 && !err) err = errno ? errno : EIO;
+    if (err) {
+        std::error_code ignored;
+        std::filesystem::remove(path, ignored);
+        throw OutputError("cannot write \"" + shown.string() + "\" (" + errno_text(err) + ")");
+    }
+}
+
+}  // namespace
+
 void write_outputs(const std::string& dir, const RunOutput& out) {
+    namespace fs = std::filesystem;
     std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
+    fs::create_directories(dir, ec);
     if (ec) throw InputError("out", "cannot create directory \"" + dir + "\": " + ec.message());
-    auto write = [&](const std::string& name, const std::string& text) {
-        const std::string path = (std::filesystem::path(dir) / name).string();
-        std::ofstream f(path, std::ios::binary);
-        if (!f) throw InputError("out", "cannot write \"" + path + "\"");
-        f << text;
+    const fs::path summary = fs::path(dir) / "summary.json", steps = fs::path(dir) / "steps.csv";
+    // No output file is ever an input of the same run (steps.csv too when it would be removed).
+    for (const InputRecord& in : out.inputs)
+        for (const fs::path& target : {summary, steps})
+            if (fs::equivalent(in.source, target, ec))
+                throw InputError("out", "no output file is ever an input of the same run: \"" + target.string() +
+                                            "\" is the " + in.role + " file");
+    const std::string suffix = ".tmp." + std::to_string(static_cast<long>(::getpid()));
+    const fs::path summary_tmp = fs::path(dir) / ("summary.json" + suffix), steps_tmp = fs::path(dir) / ("steps.csv" + suffix);
+    const bool with_steps = out.result.options.record_steps;
+    try {
+        write_checked(summary_tmp, summary_json(out), summary);
+        if (with_steps) write_checked(steps_tmp, steps_csv(out), steps);
+    } catch (...) {
+        fs::remove(summary_tmp, ec);
+        throw;
+    }
+    // Steps first, the summary last: a summary.json beside a stale steps.csv never appears.
+    auto rename = [&](const fs::path& from, const fs::path& to) {
+        fs::rename(from, to, ec);
+        if (ec) {
+            const std::string why = ec.message();
+            fs::remove(summary_tmp, ec), fs::remove(steps_tmp, ec);
+            throw OutputError("cannot write \"" + to.string() + "\" (" + why + ")");
+        }
     };
-    write("summary.json", summary_json(out));
-    if (out.result.options.record_steps) write("steps.csv", steps_csv(out));
+    if (with_steps) {
+        rename(steps_tmp, steps);
+    } else if (fs::remove(steps, ec), ec) {  // an older run's table must not sit beside this summary
+        const std::string why = ec.message();
+        fs::remove(summary_tmp, ec);
+        throw OutputError("cannot remove the older \"" + steps.string() + "\" (" + why + ")");
+    }
+    rename(summary_tmp, summary);
 }
 
 std::string summary_text(const RunOutput& out) {

@@ -1,5 +1,6 @@
 // Native vehicle file (JSON, format version 1) -> validated Vehicle. This is the one place where
 // vehicle input is checked; Python and both command lines come through here.
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
@@ -518,12 +519,28 @@ Vehicle load_vehicle_document(const json& root) {
     return v;
 }
 
-void apply_loading(Vehicle& v, const LoadingOverride& o) {
-    if (o.payload_fraction >= 0) {
-        check_range(o.payload_fraction, "payload_fraction", 0.0, 1.0);
-        v.payload_fraction = o.payload_fraction;
+namespace {
+std::string shortest(double x) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, x);
+    return std::string(buf, r.ptr);
+}
+}  // namespace
+
+void check_loading(const LoadingOverride& o) {
+    if (o.payload_fraction && !(*o.payload_fraction >= 0 && *o.payload_fraction <= 1))
+        throw InputError("payload_fraction", "must lie in [0, 1], got " + shortest(*o.payload_fraction));
+    if (o.passengers) {
+        const double p = *o.passengers;
+        if (!(p >= 0 && p <= 1000 && p == std::floor(p)))
+            throw InputError("passengers", "must be a whole number in [0, 1000], got " + shortest(p));
     }
-    if (o.passengers >= 0) v.passengers = o.passengers;
+}
+
+void apply_loading(Vehicle& v, const LoadingOverride& o) {
+    check_loading(o);
+    if (o.payload_fraction) v.payload_fraction = *o.payload_fraction;
+    if (o.passengers) v.passengers = static_cast<int>(*o.passengers);
     v.payload_kg = v.max_payload_kg * v.payload_fraction + kPassengerMassKg * v.passengers;
     v.mass_kg = v.curb_mass_kg + v.payload_kg;
 }

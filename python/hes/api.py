@@ -4,6 +4,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import numbers
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -211,12 +212,9 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     override single options, e.g. {"fuel_map": "bilinear"} (docs/model.md lists them).
     Bad input raises hes.InputError naming the field.
     """
+    _check_loading(payload_fraction, passengers)
     v, v_record = load_vehicle(vehicle)
     c, c_record = load_cycle(cycle)
-    if payload_fraction is not None and not 0 <= payload_fraction <= 1:
-        _core.raise_input_error("payload_fraction", f"must lie in [0, 1], got {payload_fraction}")
-    if passengers is not None and (int(passengers) != passengers or passengers < 0):
-        _core.raise_input_error("passengers", f"must be a whole number >= 0, got {passengers}")
     if whtc_weights is not None:
         warnings.warn("hes.simulate(whtc_weights=...) is deprecated: use whtc_weights_outside_phases", DeprecationWarning, 2)
         whtc_weights_outside_phases = whtc_weights if whtc_weights_outside_phases is None else whtc_weights_outside_phases
@@ -224,17 +222,20 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     if len(weights) != 3:
         _core.raise_input_error("whtc_weights_outside_phases", "needs three weights: urban, rural, motorway")
     overrides = [(str(k), str(v).lower() if isinstance(v, bool) else str(v)) for k, v in (model_options or {}).items()]
-    output = _core.run_loaded(v, c, [v_record, c_record], -1.0 if payload_fraction is None else float(payload_fraction),
-                              -1 if passengers is None else int(passengers), bool(record_steps),
+    output = _core.run_loaded(v, c, [v_record, c_record], None if payload_fraction is None else float(payload_fraction),
+                              None if passengers is None else float(passengers), bool(record_steps),
                               tuple(float(w) for w in weights), str(model), overrides)
     return _result(output)
 
 
 def _check_loading(payload_fraction, passengers) -> None:
-    if payload_fraction is not None and not 0 <= payload_fraction <= 1:
-        _core.raise_input_error("payload_fraction", f"must lie in [0, 1], got {payload_fraction}")
-    if passengers is not None and (int(passengers) != passengers or passengers < 0):
-        _core.raise_input_error("passengers", f"must be a whole number >= 0, got {passengers}")
+    """Loading overrides: the range rule and its message are C++'s (hes::check_loading, the one the
+    command lines use); here only that a given value is a number (not a bool or a string)."""
+    for name, value in (("payload_fraction", payload_fraction), ("passengers", passengers)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
+            _core.raise_input_error(name, f"must be a number, got {type(value).__name__}")
+    _core.check_loading(None if payload_fraction is None else float(payload_fraction),
+                        None if passengers is None else float(passengers))
 
 
 def _overrides(model_options) -> list[tuple[str, str]]:

@@ -19,11 +19,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"hes {_core.version()}")
     sub = p.add_subparsers(dest="command", parser_class=_OneLineParser)
     run = sub.add_parser("run", help="simulate one vehicle over one driving cycle")
-    run.add_argument("vehicle", nargs="?", default="", help="vehicle file (JSON); default: the embedded generic 6.3 l truck")
-    run.add_argument("--cycle", default="", help="cycle file (CSV); default: the embedded demonstration cycle")
+    run.add_argument("vehicle", nargs="?", default=None, help="vehicle file (JSON); default: the embedded generic 6.3 l truck")
+    run.add_argument("--cycle", default=None, help="cycle file (CSV); default: the embedded demonstration cycle")
     run.add_argument("--out", default="", help="directory for summary.json and steps.csv")
-    run.add_argument("--payload-fraction", type=float, default=-1.0, help="payload as a fraction of the maximum (0..1)")
-    run.add_argument("--passengers", type=int, default=-1, help="number of passengers at 65 kg each")
+    run.add_argument("--payload-fraction", type=float, default=None, help="payload as a fraction of the maximum (0..1)")
+    # A float, so that 2.5 or 1e9 reach the C++ check (hes::check_loading) and get hes_cli's message.
+    run.add_argument("--passengers", type=float, default=None, help="number of passengers at 65 kg each (0..1000)")
     run.add_argument("--model", default="paper", help="model preset: paper (default) or vecto (VECTO 3.0.1 parity)")
     run.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                      help="model option over the preset (repeatable), e.g. fuel_map=bilinear")
@@ -96,6 +97,7 @@ def _vecto(args) -> int:
 
 
 def _run(args) -> int:
+    _core.check_loading(args.payload_fraction, args.passengers)  # before any file is read, as hes_cli
     overrides = []
     for kv in args.option:
         key, eq, value = kv.partition("=")
@@ -112,25 +114,69 @@ def _run(args) -> int:
     if args.out:
         out.write(args.out)
     if not args.quiet:
-        sys.stdout.write(out.summary_text())
+        try:
+            sys.stdout.write(out.summary_text())
+            _flush_stdout()
+        except OSError as e:
+            raise _StdoutError(e.errno, e.strerror) from None
     return 0
 
 
+class _StdoutError(OSError):
+    """Standard output could not be written (exit 4)."""
+
+
+def _flush_stdout() -> None:
+    """Raises OSError when standard output cannot be written (a full device); after that, points
+    the descriptor at /dev/null so the interpreter's own flush at exit cannot print a traceback."""
+    import os
+
+    try:
+        sys.stdout.flush()
+    except OSError:
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        raise
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Exit codes (docs/robustness.md): 0 ok, 2 bad input, 3 internal error, 4 an output could not
+    be written."""
     args = _parser().parse_args(argv)
     try:
-        if args.command == "run":
-            return _run(args)
-        if args.command == "vecto":
-            return _vecto(args)
-        modules = _command_modules()
-        if args.command in modules:
-            return modules[args.command].main(args)
-        _parser().print_help()
-        return 2
+        code = _command(args)
     except _core.InputError as e:
         sys.stderr.write(f"hes: error: {e}\n")
-        return 2
+        code = 2
+    except _core.OutputError as e:
+        sys.stderr.write(f"hes: error: {e}\n")
+        code = 4
+    except _core.DivergedError as e:
+        sys.stderr.write(f"hes: internal error: {e}\n")
+        code = 3
+    except _StdoutError as e:
+        sys.stderr.write(f"hes: error: cannot write standard output ({e.strerror or e})\n")
+        return 4
+    try:
+        _flush_stdout()
+    except OSError as e:
+        sys.stderr.write(f"hes: error: cannot write standard output ({e.strerror or e})\n")
+        return 4
+    return code
+
+
+def _command(args) -> int:
+    if args.command == "run":
+        return _run(args)
+    if args.command == "vecto":
+        return _vecto(args)
+    modules = _command_modules()
+    if args.command in modules:
+        return modules[args.command].main(args)
+    _parser().print_help()
+    return 2
 
 
 if __name__ == "__main__":

@@ -73,7 +73,7 @@ TEST(Run, MissingFilesAreInputErrors) {
     hes::RunRequest rq;
     rq.vehicle_path = "/nonexistent/vehicle.json";
     EXPECT_THROW(hes::run(rq), hes::InputError);
-    rq.vehicle_path.clear();
+    rq.vehicle_path.reset();
     rq.cycle_path = "/nonexistent/cycle.csv";
     EXPECT_THROW(hes::run(rq), hes::InputError);
 }

@@ -32,6 +32,6 @@ def test_module_names_match():
 
 def test_class_members_match():
     for node in STUB.body:
-        if isinstance(node, ast.ClassDef) and node.name != "InputError":
+        if isinstance(node, ast.ClassDef) and not issubclass(getattr(_core, node.name), BaseException):
             real = _public(dir(getattr(_core, node.name))) - _public(dir(object))
             assert _stub_names(node.body) == real, node.name

@@ -19,6 +19,20 @@ private:
     std::string reason_;
 };
 
+// An output file (or standard output) could not be written: full disk, file-size limit,
+// permissions. Exit code 4 from the command lines (docs/robustness.md).
+class OutputError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+// A result that is not finite (NaN or infinity): the simulation diverged on input the
+// validation accepted. Nothing is written; exit code 3 (docs/robustness.md).
+class DivergedError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
 // The whole file as bytes; a file that cannot be opened is an InputError of "<role> file".
 std::string read_input_file(const std::string& path, const std::string& role);
 

@@ -2,6 +2,7 @@
 // the Python `hes run` command and `hes.simulate`, so all give the same numbers and files.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,8 +28,8 @@ struct InputRecord {
 };
 
 struct RunRequest {
-    std::string vehicle_path;  // empty: the embedded default
-    std::string cycle_path;    // empty: the embedded default
+    std::optional<std::string> vehicle_path;  // not given: the embedded default; "" is refused ("empty path")
+    std::optional<std::string> cycle_path;    // not given: the embedded default; "" is refused
     LoadingOverride loading;
     Options options;
 };
@@ -56,10 +57,18 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
                                         const std::vector<InputRecord>& cycle_inputs, const InputRecord& vehicle_input,
                                         const std::vector<Variant>& variants, unsigned threads, bool record_steps);
 
+// Throws DivergedError naming the first quantity that is not finite (a summary field of the
+// cycle or a phase, or a step column with its step and time). run, run_loaded, run_prepared and
+// summaries_many call it, so no NaN or infinity reaches a result file or a Python Result.
+void check_finite(const RunOutput& out);
+
 // Result files: summary JSON (text) and the per-step CSV.
 std::string summary_json(const RunOutput& out);
 std::string steps_csv(const RunOutput& out);
-// Writes <dir>/summary.json and, when steps were recorded, <dir>/steps.csv; creates dir.
+// Writes <dir>/summary.json and, when steps were recorded, <dir>/steps.csv; creates dir. Each is
+// written to a temporary file in dir and renamed after a checked flush and close; a failure
+// removes the temporaries and throws OutputError, leaving the folder as it was. Without steps an
+// older steps.csv is removed. An output that is one of out.inputs is refused (InputError "out").
 void write_outputs(const std::string& dir, const RunOutput& out);
 
 // Human summary printed by both command lines.

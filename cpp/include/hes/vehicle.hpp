@@ -6,6 +6,7 @@
 #pragma once
 
 #include <algorithm>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -150,11 +151,15 @@ constexpr double kWheelInertiaFitB = 4.068;
 Vehicle load_vehicle_json(const std::string& json_text);
 Vehicle load_vehicle_file(const std::string& path);
 
-// Overrides applied at load time (certification runs fix them): negative means "keep the file's".
+// Overrides applied at load time (certification runs fix them): an empty optional keeps the
+// file's value. A given value obeys the vehicle file's rule for that field (payload_fraction in
+// [0, 1], passengers a whole number in [0, 1000]); check_loading throws InputError otherwise
+// (NaN and infinity included), with the same message from every front end.
 struct LoadingOverride {
-    double payload_fraction = -1;
-    int passengers = -1;
+    std::optional<double> payload_fraction;
+    std::optional<double> passengers;  // a double so that 2.5 or 1e9 reach the check, not a cast
 };
+void check_loading(const LoadingOverride& o);
 void apply_loading(Vehicle& v, const LoadingOverride& o);
 
 // VECTO's total RRC: sum_i s_i RRC_i (s_i m g / (w_i Fz_i))^(beta - 1), beta = 0.9 (notes 3.2).

@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "hes_cli: internal error: %s\n", e.what());
         return 3;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "hes_cli: internal error: %s\n", e.what());
+        std::fprintf(stderr, "hes_cli: internal error: %s (a bug: please report it with the inputs)\n", e.what());
         return 3;
     }
     return 0;

@@ -30,6 +30,8 @@ def default_cycle_text() -> str:
 
 
 def _read(path: os.PathLike | str, role: str) -> bytes:
+    if os.fspath(path) == "":  # as hes run and hes_cli: a given path is a path (docs/robustness.md)
+        _core.raise_input_error(f"{role} file", "empty path")
     try:
         with open(path, "rb") as f:
             return f.read()

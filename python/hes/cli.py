@@ -156,6 +156,9 @@ def main(argv: list[str] | None = None) -> int:
     except _core.DivergedError as e:
         sys.stderr.write(f"hes: internal error: {e}\n")
         code = 3
+    except RuntimeError as e:  # another failure inside the C++ core
+        sys.stderr.write(f"hes: internal error: {e} (a bug: please report it with the inputs)\n")
+        code = 3
     except _StdoutError as e:
         sys.stderr.write(f"hes: error: cannot write standard output ({e.strerror or e})\n")
         return 4

@@ -93,6 +93,16 @@ void check_finite(const RunOutput& out) {
             }
     check_summary(out.result.total);
     for (const Summary& p : out.result.phases) check_summary(p);
+    // The derived vehicle figures summary.json reports (a curb mass and a payload near 1e308 sum to inf).
+    const std::pair<const char*, double> vehicle[] = {{"mass_kg", out.vehicle.mass_kg},
+                                                      {"payload_kg", out.vehicle.payload_kg},
+                                                      {"rolling_resistance_coefficient", out.result.rolling_resistance_coefficient},
+                                                      {"engine_inertia_kgm2", out.result.engine_inertia_kgm2},
+                                                      {"wheels_inertia_kgm2", out.vehicle.wheels_inertia_kgm2}};
+    for (const auto& [name, x] : vehicle)
+        if (!std::isfinite(x))
+            throw DivergedError(std::string("vehicle.") + name + " is " + (std::isnan(x) ? "nan" : "inf") +
+                                ": the simulation diverged (an input far outside the physical range?); no result written");
 }
 
 RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecord> inputs, const LoadingOverride& loading,
@@ -257,6 +267,7 @@ void write_checked(const std::filesystem::path& path, const std::string& text, c
 
 void write_outputs(const std::string& dir, const RunOutput& out) {
     namespace fs = std::filesystem;
+    check_finite(out);  // again: a Python caller may have edited the step table in place
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) throw InputError("out", "cannot create directory \"" + dir + "\": " + ec.message());

@@ -277,7 +277,8 @@ class PreparedVehicle:
         """One run over `cycle` (default: the demonstration cycle), with an optional variant."""
         _check_loading(payload_fraction, passengers)
         c, c_record = load_cycle(cycle)
-        variant = dict(variant, payload_fraction=payload_fraction, passengers=passengers)
+        variant = dict(variant, payload_fraction=None if payload_fraction is None else float(payload_fraction),
+                       passengers=None if passengers is None else float(passengers))  # numpy numbers too
         return _result(self._prepared.run(c, c_record, variant, bool(record_steps)))
 
     def simulate_many(self, cycles_or_cycle: Any = None, variants: list[Mapping[str, Any]] | None = None, *,

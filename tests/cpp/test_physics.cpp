@@ -114,7 +114,7 @@ TEST(Physics, BrakingMotorsTheEngineWithoutFuel) {
 TEST(Physics, EnergyLedgerClosesToRoundOff) {
     for (double load : {0.0, 0.5, 1.0}) {
         hes::Vehicle v = truck();
-        hes::apply_loading(v, {load, -1});
+        hes::apply_loading(v, {load, std::nullopt});
         const auto res = hes::simulate(v, hes::parse_cycle_csv(hes::default_cycle_csv()));
         const auto& s = res.total;
         EXPECT_LT(std::abs(s.ledger_residual_kwh()), 1e-9 * s.engine_positive_kwh) << load;

@@ -7,6 +7,7 @@ import math
 import shlex
 import subprocess
 
+import numpy as np
 import pytest
 
 import hes
@@ -73,8 +74,10 @@ def test_a_whole_float_passenger_count_is_accepted_everywhere_with_the_same_numb
     assert a == b
     doc = json.loads(a)
     assert doc["options"]["passengers"] == 3
-    for r in (hes.simulate(passengers=3.0, record_steps=False), hes.prepare().simulate(passengers=3.0, record_steps=False)):
-        assert r.summary == doc["summary"]
+    for three in (3.0, 3, np.int64(3), np.float32(3)):
+        for r in (hes.simulate(passengers=three, record_steps=False),
+                  hes.prepare().simulate(passengers=three, record_steps=False)):
+            assert r.summary == doc["summary"]
 
 
 @pytest.mark.parametrize("value", ["3", True, [1]])
@@ -193,3 +196,19 @@ def test_a_sane_run_is_finite_everywhere():
     r = hes.simulate()
     assert r.steps.select_dtypes("number").map(math.isfinite).all().all()
     assert isinstance(_core.OutputError("x"), OSError)
+
+
+def test_a_step_table_edited_to_nan_is_not_written(tmp_path):
+    r = hes.simulate()
+    r.steps.loc[5, "speed_kmh"] = math.nan  # the float columns are views of the C++ table
+    with pytest.raises(hes._core.DivergedError, match=r"^steps.speed_kmh is nan at step 6 \(time_s 6\)"):
+        r.write(tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_overflowing_vehicle_mass_is_an_error(repo, tmp_path):
+    doc = json.loads((repo / "vehicles/generic_medium_truck_6p3l.json").read_text())
+    doc["vehicle"]["curb_mass_kg"] = doc["vehicle"]["max_payload_kg"] = 1.7e308  # their sum is inf
+    doc["vehicle"]["payload_fraction"] = 1.0
+    with pytest.raises(hes._core.DivergedError, match="is (nan|inf)"):
+        hes.simulate(doc, record_steps=False)

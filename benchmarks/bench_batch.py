@@ -51,11 +51,12 @@ def _prepared_inputs():
 
 
 def core_throughput(runs: int, threads: int) -> tuple[float, float]:
-    """(runs per second, CPU s per run) of the core's own simulate_many (C++ thread pool, summary
-    JSON text out, nothing parsed), at the machine's load of the moment: the ceiling of a batch."""
+    """(runs per second, CPU s per run) of the core's own simulate_many as the batch calls it
+    (C++ thread pool, the summary numbers out as one array, `summary_table`), at the machine's
+    load of the moment: the ceiling of a batch."""
     prepared, cycle, record = _prepared_inputs()
     t, c = time.perf_counter(), time.process_time()
-    prepared.summaries_many([cycle] * runs, [record] * runs, [], threads, False)
+    prepared.summary_table([cycle] * runs, [], threads, False)
     return runs / (time.perf_counter() - t), (time.process_time() - c) / runs
 
 
@@ -81,6 +82,8 @@ def python_breakdown(repeats: int = 300) -> dict:
         "summary document to JSON text (C++ summary_json)": median(output.summary_json),
         f"JSON text to dict ({batch_runs._loads.__module__}.loads)": median(lambda: batch_runs._loads(text)),
         "flatten to columns": median(lambda: batch_runs.flatten_document(document)),
+        "core run with its summary numbers as an array (summary_table, what the batch calls)":
+            median(lambda: prepared.summary_table([cycle], [], 1, False)),
     }
 
 
@@ -112,6 +115,8 @@ def interleaved(runs: int, rounds: int) -> None:
             prepared.run(cycle, record, {}, False)
 
     cases = {"core simulate_many (JSON text out)": lambda: prepared.summaries_many([cycle] * runs, [record] * runs, [], 1, False),
+             "core simulate_many (summary_table: numbers out, as the batch)":
+                 lambda: prepared.summary_table([cycle] * runs, [], 1, False),
              "core run, summary only (no JSON text)": loop,
              "hes.batch, one thread": lambda: hes.batch([{}] * runs, workers=1, progress=False)}
     wall, cpu = {k: [] for k in cases}, {k: [] for k in cases}
@@ -211,7 +216,7 @@ def main() -> None:
         print(f"| C++ `hes_bench`, one run (summary only, median of 500) | {1 / cpp:.0f} | | {cpp * 1e3:.3f} ms | | "
               f"1 core: 100 % | | |")
     for n in ceiling:
-        print(f"| core `simulate_many` (C++ pool, JSON text out), {n} thread(s), {args.runs // 4} runs | {ceiling[n]:.0f} | | "
+        print(f"| core `simulate_many` (C++ pool, summary_table out), {n} thread(s), {args.runs // 4} runs | {ceiling[n]:.0f} | | "
               f"{1e3 / ceiling[n]:.3f} ms | {core_cpu[n] * 1e3:.3f} ms | "
               + (f"{ceiling[n] / (n / cpp) * 100:.0f} % of {n} x C++" if cpp else "-") + " | 100 % | |")
     for name, (label, med, best, same, cpu) in results.items():

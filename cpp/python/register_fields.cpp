@@ -3,6 +3,7 @@
 // option keys.
 #include "hes/fields.hpp"
 #include "hes/options.hpp"
+#include "hes/run.hpp"
 #include "register.hpp"
 
 #include <pybind11/stl.h>
@@ -22,6 +23,12 @@ void register_fields(py::module_& m) {
     m.attr("STEP_COLUMN_KINDS") = py::tuple(py::cast(kinds));  // "float", "int" or "phase"
     m.attr("ENERGY_TERMS") = py::tuple(py::cast(terms));
     m.attr("MODEL_OPTIONS") = py::tuple(py::cast(options));
+    // The numbers of a summary (HES_SUMMARY_DOCUMENT), flattened: the whole cycle's, a phase's.
+    std::vector<std::string> total, phase;
+    hes::summary_column_names(true, "", total);
+    hes::summary_column_names(false, "", phase);
+    m.attr("SUMMARY_COLUMNS") = py::tuple(py::cast(total));
+    m.attr("PHASE_SUMMARY_COLUMNS") = py::tuple(py::cast(phase));
 }
 
 }  // namespace hes_python

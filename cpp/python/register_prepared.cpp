@@ -3,10 +3,12 @@
 #include <cmath>
 #include <memory>
 
+#include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
 #include "hes/error.hpp"
 #include "hes/prepared.hpp"
+#include "hes/run.hpp"
 #include "register.hpp"
 
 namespace hes_python {
@@ -92,7 +94,31 @@ void register_prepared(py::module_& m) {
                 return out;
             },
             py::arg("cycles"), py::arg("cycle_inputs"), py::arg("variants"), py::arg("threads") = 0,
-            py::arg("record_steps") = false);
+            py::arg("record_steps") = false)
+        .def(
+            "summary_table",
+            [](const Prepared& p, const std::vector<const hes::Cycle*>& cycles, const py::list& variants, unsigned threads,
+               bool record_steps) {
+                std::vector<hes::Variant> xs;  // one variant's fields are named as run() names them
+                for (std::size_t i = 0; i < variants.size(); ++i)
+                    xs.push_back(variant_from(variants[i].cast<py::dict>(),
+                                              variants.size() == 1 ? "" : "variants[" + std::to_string(i) + "]"));
+                hes::SummaryTable table;
+                {
+                    py::gil_scoped_release release;
+                    table = hes::summary_table_many(*p.prepared, cycles, xs, threads, record_steps);
+                }
+                const py::ssize_t rows = static_cast<py::ssize_t>(table.rows);
+                const py::ssize_t k = static_cast<py::ssize_t>(table.columns.size());
+                auto* values = new std::vector<double>(std::move(table.values));
+                py::capsule owner(values, [](void* v) { delete static_cast<std::vector<double>*>(v); });
+                py::array_t<double> array({rows, k}, {k * static_cast<py::ssize_t>(sizeof(double)), static_cast<py::ssize_t>(sizeof(double))},
+                                          values->data(), owner);
+                return py::make_tuple(table.columns, array);
+            },
+            py::arg("cycles"), py::arg("variants"), py::arg("threads") = 0, py::arg("record_steps") = false)
+        .def_property_readonly("vehicle_name", [](const Prepared& p) { return p.prepared->vehicle->name; })
+        .def_property_readonly("fuel", [](const Prepared& p) { return std::string(hes::to_string(p.prepared->vehicle->engine.fuel)); });
 
     m.def(
         "prepare",

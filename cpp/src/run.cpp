@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
@@ -25,31 +26,52 @@ double nan_if(bool missing, double v) { return missing ? std::numeric_limits<dou
 // CO2 basis option.
 double diesel_km_per_l(double fuel_g_per_km) { return kDieselCarbonPerLitre / (0.273 * kCo2PerDiesel * fuel_g_per_km); }
 
-json summary_object(const Summary& s, const RunOutput& out) {
-    const bool diesel = out.result.fuel == FuelType::Diesel;
+// Calls f(key, term, value) for every field of HES_SUMMARY_DOCUMENT (hes/fields.hpp) that `s`
+// has, in the table's order: key is the document key ("a.b" nests b in object a), term the
+// ledger term's name for TERMS(prefix) entries (key is then the prefix), otherwise nullptr; value
+// keeps its type (int or double). summary.json and the numeric summary table both come from here.
+template <class F>
+void visit_summary(const Summary& s, FuelType fuel, double payload_kg, F&& f) {
+    const bool diesel = fuel == FuelType::Diesel;
     const double km = s.distance_km;
     const double fuel_g_per_km = km > 0 ? s.fuel_g / km : NAN;
     const double co2_g_per_km = km > 0 ? s.co2_g / km : NAN;
-    const double payload_t = out.result.payload_kg * 1e-3;
+    const double payload_t = payload_kg * 1e-3;
     const double km_per_l = diesel ? diesel_km_per_l(fuel_g_per_km) : NAN;
     const double km_per_nm3 = diesel ? NAN : kCngDensityNormal * 1e3 / fuel_g_per_km;
-    json j;
-    if (!s.phase.empty()) j["phase"] = s.phase;
     const bool total = s.phase.empty();
-    // Generated from HES_SUMMARY_DOCUMENT (hes/fields.hpp), in its order.
-    auto put = [&j](const char* key, const auto& value) {
-        const char* dot = std::strchr(key, '.');
-        if (dot) j[std::string(key, dot)][dot + 1] = value;
-        else j[key] = value;
-    };
 #define HES_DOCUMENT_ENTRY(key, when, value) \
-    if (std::strcmp(#when, "Always") == 0 || total) put(key, value);
+    if (std::strcmp(#when, "Always") == 0 || total) f(key, static_cast<const char*>(nullptr), value);
 #define HES_DOCUMENT_TERMS(prefix) \
-    for (int t = 0; t < kEnergyTermCount; ++t) j[prefix][energy_term_name(t)] = s.energy_kwh[t];
+    for (int t = 0; t < kEnergyTermCount; ++t) f(prefix, energy_term_name(t), s.energy_kwh[t]);
     HES_SUMMARY_DOCUMENT(HES_DOCUMENT_ENTRY, HES_DOCUMENT_TERMS)
 #undef HES_DOCUMENT_ENTRY
 #undef HES_DOCUMENT_TERMS
+}
+
+json summary_object(const Summary& s, const RunOutput& out) {
+    json j;
+    if (!s.phase.empty()) j["phase"] = s.phase;
+    visit_summary(s, out.result.fuel, out.result.payload_kg, [&j](const char* key, const char* term, const auto& value) {
+        if (term) {
+            j[key][term] = value;
+        } else if (const char* dot = std::strchr(key, '.')) {
+            j[std::string(key, dot)][dot + 1] = value;
+        } else {
+            j[key] = value;
+        }
+    });
     return j;
+}
+
+// A summary's numbers in the order of summary_column_names, written to `row`; a value summary.json
+// would write as null (not finite) is NaN.
+double* put_summary_numbers(const Summary& s, FuelType fuel, double payload_kg, double* row) {
+    visit_summary(s, fuel, payload_kg, [&row](const char*, const char*, const auto& value) {
+        const double v = static_cast<double>(value);
+        *row++ = std::isfinite(v) ? v : std::numeric_limits<double>::quiet_NaN();
+    });
+    return row;
 }
 
 void append_number(std::string& out, double v) {
@@ -59,6 +81,16 @@ void append_number(std::string& out, double v) {
 }
 
 }  // namespace
+
+// The flattened names of a summary's numbers ("co2_g_per_km", "energy_kwh.air_drag"), each
+// after `prefix`; `total`: the whole cycle's (with its TotalOnly fields) or a phase's.
+void summary_column_names(bool total, const std::string& prefix, std::vector<std::string>& names) {
+    Summary s;
+    if (!total) s.phase = "phase";
+    visit_summary(s, FuelType::Diesel, 0.0, [&](const char* key, const char* term, const auto&) {
+        names.push_back(term ? prefix + key + "." + term : prefix + key);
+    });
+}
 
 RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecord> inputs, const LoadingOverride& loading,
                      const Options& options) {
@@ -104,6 +136,48 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
         out[i] = summary_json(o);
     }
     return out;
+}
+
+SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
+                                const std::vector<Variant>& variants, unsigned threads, bool record_steps) {
+    std::vector<Result> results = simulate_many(prepared, cycles, variants, threads, record_steps);
+    SummaryTable table;
+    summary_column_names(true, "", table.columns);
+    const std::size_t total_columns = table.columns.size();
+    std::vector<std::string> phase_columns;  // a phase's names without the prefix
+    summary_column_names(false, "", phase_columns);
+    // The phases of all the cycles, in order of first appearance; per cycle, each of its phases'
+    // first column.
+    std::vector<std::string> phases;
+    std::vector<std::vector<std::size_t>> offsets(cycles.size());
+    for (std::size_t c = 0; c < cycles.size(); ++c) {
+        for (const std::string& name : cycles[c]->phase_names) {
+            std::size_t p = 0;
+            while (p < phases.size() && phases[p] != name) ++p;
+            if (p == phases.size()) {
+                phases.push_back(name);
+                for (const std::string& column : phase_columns) table.columns.push_back(name + "." + column);
+            }
+            offsets[c].push_back(total_columns + p * phase_columns.size());
+        }
+    }
+    const std::size_t vehicle_columns = table.columns.size();
+    table.columns.push_back("mass_kg");
+    table.columns.push_back("payload_kg");
+    const std::size_t k = table.columns.size();
+    table.rows = results.size();
+    table.values.assign(table.rows * k, std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t i = 0; i < results.size(); ++i) {
+        const Result& r = results[i];
+        const std::vector<std::size_t>& at = offsets[cycles.size() == 1 ? 0 : i];
+        if (r.phases.size() != at.size()) throw std::logic_error("summary table: phases and cycle disagree");
+        double* row = table.values.data() + i * k;
+        put_summary_numbers(r.total, r.fuel, r.payload_kg, row);
+        for (std::size_t p = 0; p < r.phases.size(); ++p) put_summary_numbers(r.phases[p], r.fuel, r.payload_kg, row + at[p]);
+        row[vehicle_columns] = r.mass_kg;
+        row[vehicle_columns + 1] = r.payload_kg;
+    }
+    return table;
 }
 
 RunOutput run(const RunRequest& rq) {

@@ -5,6 +5,8 @@ import numpy as np
 import numpy.typing as npt
 
 STEP_COLUMNS: tuple[str, ...]
+SUMMARY_COLUMNS: tuple[str, ...]  # a summary's numbers, flattened: the whole cycle's
+PHASE_SUMMARY_COLUMNS: tuple[str, ...]  # a phase's
 STEP_COLUMN_KINDS: tuple[str, ...]  # "float", "int" or "phase", one per step column
 ENERGY_TERMS: tuple[str, ...]
 MODEL_OPTIONS: tuple[str, ...]
@@ -107,6 +109,12 @@ class PreparedVehicle:
     def run(self, cycle: Cycle, cycle_input: InputTuple, variant: dict = ..., record_steps: bool = True) -> RunOutput: ...
     def summaries_many(self, cycles: Sequence[Cycle], cycle_inputs: Sequence[InputTuple], variants: Sequence[dict],
                        threads: int = 0, record_steps: bool = False) -> list[str]: ...
+    def summary_table(self, cycles: Sequence[Cycle], variants: Sequence[dict], threads: int = 0,
+                      record_steps: bool = False) -> tuple[list[str], npt.NDArray[np.float64]]: ...
+    @property
+    def vehicle_name(self) -> str: ...
+    @property
+    def fuel(self) -> str: ...
 
 def prepare(vehicle: Vehicle, vehicle_input: InputTuple, whtc_weights: tuple[float, float, float] = ...,
             model: str = "paper", model_options: ModelOverrides = ...) -> PreparedVehicle: ...

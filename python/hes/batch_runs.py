@@ -382,6 +382,52 @@ def flatten_document(document: dict) -> tuple:
     return names, values, (vehicle.get("name"), vehicle.get("fuel"))
 
 
+# The table path: the core's summary_table gives the numbers of a call's runs as one float64
+# array (columns generated from its summary field tables, no JSON text). A run's columns are those
+# flatten_document gives its document: the whole cycle's, each of its cycle's phases in order,
+# mass_kg and payload_kg.
+_LAYOUTS: dict = {}  # (the call's columns, a cycle's phase names) -> (names, their columns' indices)
+_NAMES: dict = {}  # names -> the one shared tuple of them (so _frame groups runs across calls)
+_SUMMARY_PATH = "table"  # "json": the summary documents as text, parsed (kept to test one against the other)
+
+
+def _layout(columns: tuple, phases: tuple):
+    key = (columns, phases)
+    found = _LAYOUTS.get(key)
+    if found is None:
+        where = {c: j for j, c in enumerate(columns)}
+        names = _core.SUMMARY_COLUMNS + tuple(p + "." + c for p in phases for c in _core.PHASE_SUMMARY_COLUMNS) \
+            + _VEHICLE_NUMBERS
+        names = _NAMES.setdefault(names, names)
+        found = _LAYOUTS[key] = (names, np.array([where[n] for n in names], dtype=np.intp))
+    return found
+
+
+def _table_summaries(vehicle, cycles: list, variants: list) -> list:
+    """The summaries of the runs (cycles paired with variants as simulate_many pairs them) as
+    (names, numbers, texts), numbers a float64 row (NaN where the document has null)."""
+    columns, table = vehicle.summary_table(cycles, variants, 1, False)
+    columns = tuple(columns)
+    texts = (vehicle.vehicle_name, vehicle.fuel)
+    layouts = {}
+    per_run = []
+    for i in range(table.shape[0]):
+        cycle = cycles[0] if len(cycles) == 1 else cycles[i]
+        layout = layouts.get(id(cycle))
+        if layout is None:
+            layout = layouts[id(cycle)] = _layout(columns, tuple(cycle.phase_names))
+        per_run.append(layout)
+    out = [None] * len(per_run)
+    by_layout: dict = {}
+    for i, layout in enumerate(per_run):
+        by_layout.setdefault(id(layout), (layout, []))[1].append(i)
+    for (names, index), rows in by_layout.values():
+        block = table[rows][:, index] if len(by_layout) > 1 else table[:, index]
+        for i, numbers in zip(rows, block):
+            out[i] = (names, numbers, texts)
+    return out
+
+
 def _one_line(e: BaseException) -> str:
     text = str(e).strip().splitlines()
     message = text[0] if text else ""
@@ -410,17 +456,26 @@ def run_chunk(tasks, texts, payloads, prepared=None, cycles=None):
         if not runnable:
             continue
         variants = [t[4] for t in runnable]
+        table = _SUMMARY_PATH == "table"
         try:
             # n cycles with n variants pair up; without any override, no variants at all.
-            documents = vehicle.summaries_many(loaded, records, variants if any(variants) else [], 1, False)
+            if table:
+                summaries = _table_summaries(vehicle, loaded, variants if any(variants) else [])
+            else:
+                summaries = [flatten_document(_loads(d)) for d in
+                             vehicle.summaries_many(loaded, records, variants if any(variants) else [], 1, False)]
         except Exception:  # noqa: BLE001 - one bad run fails the call: run each alone for its own row
-            documents = None
-        if documents is not None:
-            out += [(t[0], flatten_document(_loads(d)), None) for t, d in zip(runnable, documents)]
+            summaries = None
+        if summaries is not None:
+            out += [(t[0], summary, None) for t, summary in zip(runnable, summaries)]
             continue
         for t, cycle, record in zip(runnable, loaded, records):
             try:
-                out.append((t[0], flatten_document(_loads(vehicle.run(cycle, record, t[4], False).summary_json())), None))
+                if table:
+                    summary = _table_summaries(vehicle, [cycle], [t[4]] if t[4] else [])[0]
+                else:
+                    summary = flatten_document(_loads(vehicle.run(cycle, record, t[4], False).summary_json()))
+                out.append((t[0], summary, None))
             except Exception as e:  # noqa: BLE001 - a failed run is a row, never the end of the batch
                 out.append((t[0], None, _one_line(e)))
     return out

@@ -2,7 +2,10 @@
 // serial runs bit for bit; a variant equals the same change made in the vehicle file.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
+
+#include <nlohmann/json.hpp>
 
 #include "hes/error.hpp"
 #include "hes/prepared.hpp"
@@ -96,4 +99,60 @@ TEST(Prepared, BadBatchInputNamesTheField) {
     }
     EXPECT_THROW(hes::simulate_many(*p, {&in.cycle, &in.cycle, &in.cycle}, {hes::Variant{}, hes::Variant{}}, 2, false),
                  hes::InputError);
+}
+
+TEST(Prepared, SummaryTableHoldsTheNumbersOfTheSummaryDocuments) {
+    Inputs in;
+    const auto p = hes::prepare(in.vehicle, {});
+    hes::Cycle flat = hes::parse_cycle_csv("time_s,speed_kmh\n0,0\n1,5\n2,10\n3,10\n");
+    const std::vector<const hes::Cycle*> cycles{&in.cycle, &flat};
+    hes::Variant empty;
+    empty.payload_fraction = 0;  // no payload: co2_g_per_tkm is null
+    const std::vector<hes::Variant> variants{hes::Variant{}, empty};
+    const hes::SummaryTable t = hes::summary_table_many(*p, cycles, variants, 2, false);
+    const hes::InputRecord record{"cycle", "x", "y"};
+    const std::vector<std::string> docs = hes::summaries_many(*p, cycles, {record, record}, record, variants, 1, false);
+    const std::size_t k = t.columns.size();
+    ASSERT_EQ(t.rows, 2u);
+    ASSERT_EQ(t.values.size(), 2 * k);
+    auto at = [&](std::size_t row, const std::string& name) {
+        for (std::size_t c = 0; c < k; ++c)
+            if (t.columns[c] == name) return t.values[row * k + c];
+        ADD_FAILURE() << "no column " << name;
+        return 0.0;
+    };
+    std::size_t compared = 0;
+    for (std::size_t i = 0; i < 2; ++i) {
+        const auto j = nlohmann::ordered_json::parse(docs[i]);
+        auto check = [&](const std::string& prefix, const nlohmann::ordered_json& object) {
+            for (const auto& [key, value] : object.items()) {
+                if (key == "phase") continue;
+                const auto leaf = [&](const std::string& name, const nlohmann::ordered_json& v) {
+                    const double got = at(i, name);
+                    if (v.is_null()) EXPECT_TRUE(std::isnan(got)) << name;
+                    else {
+                        const double want = v.get<double>();
+                        EXPECT_EQ(std::memcmp(&got, &want, sizeof want), 0) << name << ": " << got << " vs " << want;
+                    }
+                    ++compared;
+                };
+                if (value.is_object())
+                    for (const auto& [k2, v2] : value.items()) leaf(prefix + key + "." + k2, v2);
+                else
+                    leaf(prefix + key, value);
+            }
+        };
+        check("", j["summary"]);
+        for (const auto& [phase, values] : j["phases"].items()) check(phase + ".", values);
+        EXPECT_EQ(at(i, "mass_kg"), j["vehicle"]["mass_kg"].get<double>());
+        EXPECT_EQ(at(i, "payload_kg"), j["vehicle"]["payload_kg"].get<double>());
+        compared += 2;
+    }
+    std::vector<std::string> phase_columns;
+    hes::summary_column_names(false, "", phase_columns);
+    ASSERT_FALSE(in.cycle.phase_names.empty());
+    EXPECT_EQ(compared, 2 * k - in.cycle.phase_names.size() * phase_columns.size());  // every number, once
+    EXPECT_TRUE(std::isnan(at(1, "co2_g_per_tkm")));
+    EXPECT_TRUE(std::isnan(at(1, in.cycle.phase_names[0] + ".co2_g_per_km")));  // the flat cycle has no phases
+    EXPECT_EQ(at(1, "steps"), 3);
 }

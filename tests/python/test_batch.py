@@ -318,3 +318,67 @@ def test_the_example_runs_file(repo):
     assert df.loc["truck-half-low-rr", "energy_kwh.rolling_resistance"] == pytest.approx(
         df.loc["truck-half", "energy_kwh.rolling_resistance"] * 0.0065 / 0.008, rel=1e-12)
     assert df.loc["small-truck-half", "vehicle_name"] == "small test truck"
+
+
+def test_the_numeric_table_gives_the_frame_the_json_documents_gave(repo, truck, data_dir, monkeypatch):
+    """The core's summary table and its summary.json documents are two writers of one field
+    table: the batch's frame must be the same from either, bit for bit, with failed runs, phases,
+    cycles without phases, CNG and diesel (each with its own NaN fields) and no payload (no
+    g/tkm)."""
+    import numpy as np
+
+    cng = str(repo / "vehicles" / "fleet" / "city_bus_cng_11p7l.json")
+    small = str(data_dir / "small_vehicle.json")
+    demo = pd.read_csv(repo / CYCLE, comment="#")
+    two_phase = demo.assign(phase=np.where(demo["time_s"] < 1000, "rural", "urban"))  # phases in another order
+    no_phase = demo.drop(columns=["phase"]) if "phase" in demo else demo
+    runs = [{"payload_fraction": 0.5},
+            {"vehicle": cng, "passengers": 20},
+            {"vehicle": truck, "payload_fraction": 0.0},  # co2_g_per_tkm is null
+            {"vehicle": truck, "cda_m2": 50.0},  # the core rejects it: a row of its own
+            {"vehicle": truck, "cycle": two_phase, "payload_fraction": 1.0},
+            {"vehicle": truck, "cycle": no_phase, "cda_m2": 4.5},
+            {"vehicle": small, "cycle": two_phase, "final_drive_ratio": 4.1},
+            {"payload_fraction": 1.5},
+            {"vehicle": truck, "cycle": two_phase, "rolling_resistance_coefficient": 0.006},
+            {"vehicle": cng, "cycle": no_phase}]
+    for chunk_size in (None, 1, 4):
+        table = hes.batch(runs, workers=2, chunk_size=chunk_size)
+        monkeypatch.setattr(batch_runs, "_SUMMARY_PATH", "json")
+        documents = hes.batch(runs, workers=2, chunk_size=chunk_size)
+        monkeypatch.setattr(batch_runs, "_SUMMARY_PATH", "table")
+        pd.testing.assert_frame_equal(table, documents, check_exact=True)
+        for column in table.columns:
+            if table[column].dtype == np.float64:  # bit for bit, -0.0 and all
+                a, b = table[column].to_numpy(), documents[column].to_numpy()
+                assert np.array_equal(np.isnan(a), np.isnan(b)), column
+                assert (a.view(np.int64)[~np.isnan(a)] == b.view(np.int64)[~np.isnan(b)]).all(), column
+    assert table["status"].tolist() == ["ok"] * 3 + ["error"] + ["ok"] * 3 + ["error"] + ["ok"] * 2
+    assert table["error"][3].startswith("cda_m2:")
+    assert table["fuel_l_per_100km"].isna().tolist() == [False, True, False, True, False, False, False, True, False, True]
+    assert table["fuel_nm3_per_100km"].notna().tolist() == [False, True] + [False] * 7 + [True]
+    assert pd.isna(table["co2_g_per_tkm"][2]) and table["co2_g_per_tkm"][0] > 0
+    assert pd.isna(table["urban.co2_g_per_km"][5]) and table["urban.co2_g_per_km"][4] > 0
+    assert pd.isna(table["motorway.co2_g_per_km"][4]) and table["motorway.co2_g_per_km"][0] > 0
+
+
+def test_summary_table_columns_are_the_documents_numbers(truck, cycle):
+    """summary_table's columns are the flattened numbers of summary.json, generated from the
+    same field table; a phase the run's cycle lacks is NaN."""
+    import numpy as np
+
+    prepared = hes._core.prepare(hes._core.load_vehicle_json(open(truck).read()), ("vehicle", truck, "x"))
+    three = hes._core.parse_cycle_csv(open(cycle).read(), "cycle")
+    flat = hes._core.parse_cycle_csv("time_s,speed_kmh\n0,0\n1,5\n2,10\n3,10\n", "cycle")
+    columns, values = prepared.summary_table([three, flat], [{}, {"payload_fraction": 1.0}])
+    assert values.shape == (2, len(columns)) and values.dtype == np.float64
+    document = json.loads(prepared.run(three, ("cycle", cycle, "y"), {}, False).summary_json())
+    names, numbers, texts = batch_runs.flatten_document(document)
+    assert len(set(columns)) == len(columns) and set(names) <= set(columns)
+    for name, number in zip(names, numbers):
+        got = values[0, columns.index(name)]
+        assert (np.isnan(got) and number is None) or got == number, name
+    assert texts == (prepared.vehicle_name, prepared.fuel)
+    phase_columns = [c for c in columns if "." in c and c.split(".")[0] in three.phase_names]
+    assert phase_columns and np.isnan(values[1, [columns.index(c) for c in phase_columns]]).all()
+    assert values[1, columns.index("steps")] == 4 - 1 and values[1, columns.index("payload_kg")] > values[0, columns.index("payload_kg")]

@@ -56,6 +56,23 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
                                         const std::vector<InputRecord>& cycle_inputs, const InputRecord& vehicle_input,
                                         const std::vector<Variant>& variants, unsigned threads, bool record_steps);
 
+// The numbers of many runs' summary documents as one table, without JSON text: one row per run
+// (simulate_many's pairing, in input order), the columns generated from HES_SUMMARY_DOCUMENT:
+// the whole cycle's fields ("co2_g_per_km", "energy_kwh.air_drag", ...), then each phase of the
+// cycles in order of first appearance ("urban.co2_g_per_km", ...), then the simulated
+// "mass_kg" and "payload_kg". NaN where summary.json has null or the run lacks the phase; every
+// other value is the double summary.json holds.
+// Appends the flattened names of a summary's numbers, each after `prefix`: the whole cycle's
+// (total: with its TotalOnly fields) or a phase's ("co2_g_per_km", "energy_kwh.air_drag", ...).
+void summary_column_names(bool total, const std::string& prefix, std::vector<std::string>& names);
+struct SummaryTable {
+    std::vector<std::string> columns;
+    std::vector<double> values;  // rows x columns.size(), row-major
+    std::size_t rows = 0;
+};
+SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
+                                const std::vector<Variant>& variants, unsigned threads, bool record_steps);
+
 // Result files: summary JSON (text) and the per-step CSV.
 std::string summary_json(const RunOutput& out);
 std::string steps_csv(const RunOutput& out);

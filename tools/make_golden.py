@@ -78,7 +78,12 @@ def _vecto_vehicle_text() -> str | None:
 
     for run in load_job(VECTO_JOB, VECTO / "declaration"):
         if run.mission == "LongHaul" and run.loading == "reference":
-            return json.dumps(run.vehicle, sort_keys=True)
+            text = json.dumps(run.vehicle, sort_keys=True)
+            # The importer records where it read each file: make that independent of where the
+            # checkout and its ../shared lie (CI clones elsewhere), so only the data is hashed.
+            for folder in sorted({str(VECTO), os.path.abspath(VECTO), os.path.realpath(VECTO)}, key=len, reverse=True):
+                text = text.replace(folder, "<shared>/reference/vecto")
+            return text
     raise RuntimeError("40 t job has no LongHaul reference run")
 
 

@@ -55,6 +55,20 @@ def _default_cycle() -> tuple[_core.Cycle, tuple[str, str, str]]:
                                                            _core.sha256_hex(text))
 
 
+def vehicle_input(vehicle: Any = None) -> tuple[bytes, str]:
+    """The bytes of a vehicle given as None (the embedded default), a mapping, JSON text or a path,
+    and the source label its input record carries. One place for every front end."""
+    if vehicle is None:
+        return _core.default_vehicle_json(), "embedded:" + _core.default_vehicle_name()
+    if isinstance(vehicle, Mapping):
+        return json.dumps(dict(vehicle)).encode(), "python:dict"
+    if isinstance(vehicle, str) and vehicle.lstrip().startswith("{"):
+        return vehicle.encode(), "python:json"
+    if isinstance(vehicle, (str, os.PathLike)):
+        return _read(vehicle, "vehicle"), os.fspath(vehicle)
+    _core.raise_input_error("vehicle", f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
+
+
 def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, str]]:
     """Vehicle from None (embedded default), a path, a JSON string or a dict; validated in C++.
 
@@ -67,17 +81,7 @@ def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, st
         # the document's compact JSON form (keys sorted).
         v, digest = _core.load_vehicle_dict(vehicle)
         return v, ("vehicle", "python:dict", digest)
-    if isinstance(vehicle, Mapping):
-        text = json.dumps(dict(vehicle)).encode()
-        source = "python:dict"
-    elif isinstance(vehicle, str) and vehicle.lstrip().startswith("{"):
-        text = vehicle.encode()
-        source = "python:json"
-    elif isinstance(vehicle, (str, os.PathLike)):
-        text = _read(vehicle, "vehicle")
-        source = os.fspath(vehicle)
-    else:
-        _core.raise_input_error("vehicle", f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
+    text, source = vehicle_input(vehicle)
     return _core.load_vehicle_json(text.decode("utf-8", errors="replace")), ("vehicle", source, _core.sha256_hex(text))
 
 

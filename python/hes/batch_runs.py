@@ -40,7 +40,7 @@ try:  # parses the summary documents about 3.5x faster than json; the numbers ar
     from orjson import loads as _loads
 except ImportError:  # pragma: no cover - orjson is optional
     _loads = json.loads
-from .api import load_cycle
+from .api import load_cycle, vehicle_input
 
 OVERRIDE_KEYS = ("cda_m2", "rolling_resistance_coefficient", "final_drive_ratio")
 RUN_KEYS = ("run_id", "vehicle", "cycle", "payload_fraction", "passengers", "model") + OVERRIDE_KEYS
@@ -184,22 +184,9 @@ class _Inputs:
             ("dict", id(vehicle)) if isinstance(vehicle, Mapping) else ("text", os.fspath(vehicle)))
         if key not in self._vehicle_text:
             try:
-                if vehicle is None:
-                    text = _core.default_vehicle_json()
-                    source = "embedded:" + _core.default_vehicle_name()
-                elif isinstance(vehicle, Mapping):
-                    text = json.dumps(vehicle).encode()
-                    source = "python:dict"
-                elif os.fspath(vehicle).lstrip().startswith("{"):
-                    text = os.fspath(vehicle).encode()
-                    source = "python:json"
-                else:
-                    source = os.fspath(vehicle)
-                    try:
-                        with open(source, "rb") as f:
-                            text = f.read()
-                    except OSError as e:
-                        raise _input_error("vehicle file", f'cannot open "{source}" ({e.strerror})')
+                if vehicle is not None and not isinstance(vehicle, Mapping) and os.fspath(vehicle).lstrip().startswith("{"):
+                    vehicle = os.fspath(vehicle)  # JSON text given as a path-like
+                text, source = vehicle_input(vehicle)
                 self._vehicle_text[key] = (text, source, _core.sha256_hex(text))
             except _core.InputError as e:
                 self._vehicle_text[key] = e

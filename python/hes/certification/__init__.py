@@ -14,7 +14,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
-from .. import _core, cycles as _cycles, road_loads as _road_loads, weighting as _weighting
+from .. import _core, api as _api, cycles as _cycles, road_loads as _road_loads, weighting as _weighting
 from ..api import Result, load_cycle, simulate
 
 DEMO_CYCLE_NOTE = ("synthetic demonstration cycle (urban/rural/motorway phases matching the published WHVC phase "
@@ -30,24 +30,7 @@ def _input_error(e: _weighting.WeightingError):
 
 def _vehicle_source(vehicle: Any) -> tuple[dict, dict]:
     """The vehicle as a dict and its input record (role, source, sha256 of the bytes given)."""
-    if vehicle is None:
-        text = _core.default_vehicle_json()
-        source = "embedded:" + _core.default_vehicle_name()
-    elif isinstance(vehicle, Mapping):
-        text = json.dumps(vehicle).encode()
-        source = "python:dict"
-    elif isinstance(vehicle, str) and vehicle.lstrip().startswith("{"):
-        text = vehicle.encode()
-        source = "python:json"
-    elif isinstance(vehicle, (str, os.PathLike)):
-        try:
-            with open(vehicle, "rb") as f:
-                text = f.read()
-        except OSError as e:
-            _core.raise_input_error("vehicle file", f'cannot open "{os.fspath(vehicle)}" ({e.strerror})')
-        source = os.fspath(vehicle)
-    else:
-        _core.raise_input_error("vehicle", f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
+    text, source = _api.vehicle_input(vehicle)
     try:
         data = json.loads(text.decode("utf-8", errors="replace"))
     except ValueError:

@@ -267,47 +267,46 @@ _CACHE_LIMIT = 512  # prepared vehicles (and cycles) a worker process keeps
 _WHTC_WITHOUT_PHASE = (1 / 3, 1 / 3, 1 / 3)
 
 
-def _prepared_vehicle(key, texts, cache=None):
-    cache = _PREPARED if cache is None else cache
+def _cached(cache, worker_cache, key, build):
+    """cache[key], built once by build(); an InputError is cached as the value. The worker
+    process's own cache is bounded (cleared at _CACHE_LIMIT entries)."""
     found = cache.get(key)
     if found is None:
-        if cache is _PREPARED and len(cache) >= _CACHE_LIMIT:
+        if cache is worker_cache and len(cache) >= _CACHE_LIMIT:
             cache.clear()
-        vkey, model = key
-        text, source, sha = texts[vkey]
         try:
-            vehicle = cache.get(vkey)  # the loaded vehicle, shared by its presets
-            if vehicle is None:
-                try:
-                    vehicle = _core.load_vehicle_json(text.decode("utf-8", errors="replace"))
-                except _core.InputError as e:
-                    vehicle = e
-                cache[vkey] = vehicle
-            if isinstance(vehicle, Exception):
-                raise vehicle
-            found = _core.prepare(vehicle, ("vehicle", source, sha), _WHTC_WITHOUT_PHASE, model, [])
+            found = build()
         except _core.InputError as e:
             found = e
         cache[key] = found
     return found
+
+
+def _prepared_vehicle(key, texts, cache=None):
+    cache = _PREPARED if cache is None else cache
+    vkey, model = key
+    text, source, sha = texts[vkey]
+
+    def build():
+        # The loaded vehicle, shared by its presets, sits in the same cache under its own key.
+        vehicle = _cached(cache, None, vkey, lambda: _core.load_vehicle_json(text.decode("utf-8", errors="replace")))
+        if isinstance(vehicle, Exception):
+            raise vehicle
+        return _core.prepare(vehicle, ("vehicle", source, sha), _WHTC_WITHOUT_PHASE, model, [])
+
+    return _cached(cache, _PREPARED, key, build)
 
 
 def _loaded_cycle(key, payloads, cache=None):
     cache = _LOADED_CYCLES if cache is None else cache
-    found = cache.get(key)
-    if found is None:
-        if cache is _LOADED_CYCLES and len(cache) >= _CACHE_LIMIT:
-            cache.clear()
-        payload, record = payloads[key]
-        try:
-            if payload[0] == "csv":
-                found = (_core.parse_cycle_csv(payload[1], payload[2]), tuple(record))
-            else:
-                found = (load_cycle(payload[1])[0], tuple(record))
-        except _core.InputError as e:
-            found = e
-        cache[key] = found
-    return found
+    payload, record = payloads[key]
+
+    def build():
+        if payload[0] == "csv":
+            return (_core.parse_cycle_csv(payload[1], payload[2]), tuple(record))
+        return (load_cycle(payload[1])[0], tuple(record))
+
+    return _cached(cache, _LOADED_CYCLES, key, build)
 
 
 _SHAPES: dict = {}  # document layout -> column names of its numbers in walk order

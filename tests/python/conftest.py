@@ -35,3 +35,10 @@ def hes_command():
 @pytest.fixture(scope="session")
 def hes_cli_command():
     return _command("hes_cli")
+
+
+def assert_one_line_error(done, path, where):
+    """A command that refused a bad input file: exit 2 and one stderr line naming the file and `where`."""
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hes: error: " + str(path)) and where in lines[0], done.stderr

@@ -8,6 +8,8 @@ import subprocess
 import pandas as pd
 import pytest
 
+from conftest import assert_one_line_error
+
 import hes
 from hes import batch_runs
 
@@ -266,9 +268,7 @@ def test_hes_batch_bad_runs_file_is_one_line(hes_command, tmp_path, content, whe
     path = tmp_path / "runs.csv"
     path.write_text(content)
     done = subprocess.run([hes_command, "batch", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True)
-    assert done.returncode == 2
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("hes: error: " + str(path)) and where in lines[0], done.stderr
+    assert_one_line_error(done, path, where)
     assert not (tmp_path / "out" / "results.parquet").exists()
 
 

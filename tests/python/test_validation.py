@@ -7,6 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import assert_one_line_error
+
 import hes
 from hes import validation
 
@@ -114,9 +116,7 @@ def test_bad_cases_file_is_one_line(hes_command, tmp_path, content, where):
     path = tmp_path / "cases.csv"
     path.write_text(content)
     done = subprocess.run([hes_command, "validate", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True)
-    assert done.returncode == 2
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("hes: error: " + str(path)) and where in lines[0], done.stderr
+    assert_one_line_error(done, path, where)
 
 
 def test_bad_measured_series_names_file_row_and_column(tmp_path):

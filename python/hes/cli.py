@@ -47,12 +47,16 @@ def _parser() -> argparse.ArgumentParser:
                      help="follow file references that lead outside the job's folder and the declaration folder")
     cmp_ = vsub.add_parser("compare", help="simulate VECTO's runs (speed, grade, gears from .vmod) and compare")
     cmp_.add_argument("job", help="VECTO job file (.vecto)")
-    cmp_.add_argument("--results", required=True, help="folder with VECTO's .vsum and .vmod files for the job")
+    cmp_.add_argument("results_dir", nargs="?", default=None, help="VECTO's results folder (or --results)")
+    cmp_.add_argument("--results", default=None, help="folder with VECTO's .vsum and .vmod files for the job")
     cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
     cmp_.add_argument("--allow-outside-refs", action="store_true",
                       help="follow file references that lead outside the job's folder and the declaration folder")
+    from .vecto import run_cli as vecto_run  # hes vecto run, hes vecto compare --missions
+    vecto_run.add_parser(vsub)
+    vecto_run.add_compare_arguments(cmp_)
     for module in _command_modules().values():
         module.add_parser(sub)
     return p
@@ -79,7 +83,14 @@ def _vecto(args) -> int:
                 sys.stdout.write(f"{path}  class {run.hdv_class}, {run.mission}, {run.loading} loading "
                                  f"{run.payload_kg:.2f} kg\n")
             return 0
+        if args.vecto_command == "run":
+            return vecto.run_cli.main(args)
+        if args.vecto_command == "compare" and args.missions:
+            return vecto.run_cli.compare_main(args)
         if args.vecto_command == "compare":
+            args.results = args.results or args.results_dir
+            if not args.results:
+                _core.raise_input_error("--results", "give VECTO's results folder (RESULTS_DIR or --results)")
             if args.out:
                 vecto.files.check_out_dir(args.out)
             comparison = vecto.compare.compare(args.job, args.results, args.declaration,

@@ -5,3 +5,8 @@ from . import compare, declaration, files, importer
 from .importer import ImportedRun, load_job, write_imported
 
 __all__ = ["compare", "declaration", "files", "importer", "ImportedRun", "load_job", "write_imported"]
+from . import mission_compare, run, run_cli  # noqa: E402  (hes vecto run, compare --missions)
+from .mission_compare import compare_missions  # noqa: E402
+from .run import JobRun, run_job  # noqa: E402
+
+__all__ += ["mission_compare", "run", "run_cli", "compare_missions", "JobRun", "run_job"]

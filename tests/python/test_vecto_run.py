@@ -146,7 +146,7 @@ def test_engineering_outputs_columns_and_physics(tmp_path):
         # The trace's distance, by hand: the trapezoid of the 1 Hz speed samples.
         trace = pd.read_csv(__import__("io").StringIO(cycles[row["run"]]))
         speed = trace.iloc[:, 1].to_numpy() / 3.6
-        assert row["distance_km"] == pytest.approx(np.trapz(speed, dx=1.0) / 1000, rel=1e-3)
+        assert row["distance_km"] == pytest.approx(float(np.sum((speed[1:] + speed[:-1]) / 2)) / 1000, rel=1e-3)
         assert row["time_s"] == pytest.approx(len(speed) - 1)
         assert row["speed_kmh"] == pytest.approx(row["distance_km"] / row["time_s"] * 3600)
         assert row["total_mass_kg"] == 7000 + 7500 + 10000 and row["loading_kg"] == 10000
@@ -190,10 +190,10 @@ def test_engineering_bad_inputs_are_one_line(tmp_path, capsys):
     write(tmp_path / "d" / "b.vdri", "<t>,<v>,<wind>\n0,0,1\n1,2,1\n")
     one_line_exit_2(["vecto", "run", str(job), "--out", str(tmp_path / "o")], capsys, "b.vdri: column wind")
     # An output folder inside the job's folder may not replace an input.
-    job = engineering_job(tmp_path / "e", cycles=("steps/b.vdri",))
-    write(tmp_path / "e" / "steps" / "b.vdri", CYCLE_B)
+    job = engineering_job(tmp_path / "e", cycles=("summary.csv",))
+    write(tmp_path / "e" / "summary.csv", CYCLE_B)
     one_line_exit_2(["vecto", "run", str(job), "--out", str(tmp_path / "e")], capsys, "--out", "is an input of this run")
-    assert (tmp_path / "e" / "steps" / "b.vdri").read_text() == CYCLE_B
+    assert (tmp_path / "e" / "summary.csv").read_text() == CYCLE_B
     assert not (tmp_path / "o").exists()
 
 

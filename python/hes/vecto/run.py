@@ -101,6 +101,7 @@ class JobRun:
     steps: dict
     results: dict
     document: dict
+    warnings: dict = field(default_factory=dict)  # run name -> its warnings (also in the summary's warnings column)
 
     def write(self, out_dir) -> list:
         return write_outputs(self, out_dir)
@@ -163,9 +164,8 @@ def _plan_declaration(job_path, declaration_dir, missions, loadings, allow_outsi
     for r in imported:
         v = r.vehicle["vehicle"]
         notes = []
-        full = v["max_payload_kg"]
-        if r.loading == "reference" and r.payload_kg > full + 1e-9:
-            full_kg = next((o.payload_kg for o in imported if o.mission == r.mission and o.loading == "full"), full)
+        full_kg = next((o.payload_kg for o in imported if o.mission == r.mission and o.loading == "full"), None)
+        if r.loading == "reference" and full_kg is not None and r.payload_kg > full_kg + 1e-9:
             notes.append(f"reference loading {r.payload_kg:.2f} kg exceeds the full payload {full_kg:.2f} kg: VECTO 3.0.1 "
                          f"keeps it (its run aborts there), VECTO 2.2 caps it at the full payload")
         runs.append(PlannedRun(name=r.name, mission=r.mission, loading=r.loading, loading_kg=r.payload_kg,
@@ -309,7 +309,7 @@ def _plan_engineering(job_path, declaration_dir, missions, loadings, allow_outsi
     if isinstance(vacc, str) and not files.is_no_file(vacc):
         vacc_path = files.resolve(vacc, job_path, "Body.VACC", roots)
         files.read_vacc(vacc_path)  # checked before any run
-    vehicle, loading, mass, notes = _engineering_vehicle(job, job_path)
+    vehicle, loading, mass, _ = _engineering_vehicle(job, job_path)  # import notes stay in the vehicle's source
     runs, seen = [], {}
     for i, ref in enumerate(cycles):
         if not isinstance(ref, str):
@@ -323,7 +323,7 @@ def _plan_engineering(job_path, declaration_dir, missions, loadings, allow_outsi
         v["name"] = f"{vehicle['name']} / {stem}"
         runs.append(PlannedRun(name=run_name, mission=stem, loading="job", loading_kg=loading, mass_kg=mass, vehicle=v,
                                cycle_path=path, whtc_weights=(1 / 3, 1 / 3, 1 / 3), distance_based=distance,
-                               acceleration_limits=vacc_path, notes=list(notes)))
+                               acceleration_limits=vacc_path))
     runs = _select(runs, missions, None, [r.mission for r in runs], "cycle of this engineering-mode job")
     if loadings:
         files.fail("--loadings", "an engineering-mode job has one loading, its own (Body.Loading of the .vveh)")
@@ -352,8 +352,11 @@ def _time_cycle(path: Path) -> dict:
 
 def _load_cycle(run: PlannedRun):
     if run.distance_based:
-        from . import mission_cycle  # VECTO's distance-based cycle (branch vdrive)
-        return mission_cycle(run.cycle_path)
+        from .. import vecto  # hes.vecto.mission_cycle: VECTO's distance-based cycle
+
+        if not hasattr(vecto, "mission_cycle"):
+            files.fail(files.file_name(run.cycle_path), "a distance-based cycle needs VECTO's driver, which this build of hes lacks")
+        return vecto.mission_cycle(run.cycle_path)
     return _time_cycle(run.cycle_path)
 
 
@@ -395,8 +398,8 @@ def _row(plan: JobPlan, run: PlannedRun, result, error: str | None) -> dict:
             "reduced_speed_time_s": s["reduced_speed"]["time_s"], "gear_shifts": s.get("gear_shifts", math.nan),
         })
         warnings += list(s.get("warnings", []) or result.document.get("warnings", []) or [])
-    row["warnings"] = "; ".join(warnings)
-    return row
+    row["warnings"] = " / ".join(warnings)
+    return row, warnings
 
 
 def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=None) -> JobRun:
@@ -427,9 +430,10 @@ def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=No
     with concurrent.futures.ThreadPoolExecutor(max_workers=count) as pool:
         done = list(pool.map(one, plan.runs))
     wall = time.perf_counter() - wall
-    rows, steps, results, run_docs = [], {}, {}, []
+    rows, steps, results, run_docs, warnings = [], {}, {}, [], {}
     for run, (result, error, seconds) in zip(plan.runs, done):
-        rows.append(_row(plan, run, result, error))
+        row, warnings[run.name] = _row(plan, run, result, error)
+        rows.append(row)
         if result is not None:
             results[run.name] = result
             if record_steps and result.steps is not None:
@@ -439,7 +443,8 @@ def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=No
                          "driver": "vecto" if run.distance_based else "trace",
                          "acceleration_limits": str(run.acceleration_limits) if run.acceleration_limits else "declaration Truck.vacc",
                          "whtc_weights": list(run.whtc_weights), "status": rows[-1]["status"], "error": error,
-                         "wall_time_s": seconds, "notes": run.notes,
+                         "wall_time_s": seconds, "warnings": warnings[run.name],
+                         "import_notes": run.vehicle.get("source", {}).get("import_notes", []),
                          "options": result.document.get("options") if result is not None else None})
     summary = pd.DataFrame(rows)
     for column in SUMMARY_COLUMNS:
@@ -457,7 +462,7 @@ def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=No
         "wall_time_s": wall,
         "runs": run_docs,
     }
-    return JobRun(plan, summary, steps, results, document)
+    return JobRun(plan, summary, steps, results, document, warnings)
 
 
 def run_job(job_path, declaration_dir=None, *, out=None, missions=None, loadings=None, shift_strategy=None,

@@ -52,7 +52,7 @@ def main(args) -> int:
                           allow_outside_refs=args.allow_outside_refs, workers=args.workers)
     if not args.quiet:
         sys.stdout.write(run.summary_text(job_run))
-    _warn(f"{r['run']}: {w}" for r in job_run.summary.to_dict("records") for w in (r["warnings"] or "").split("; ") if w)
+    _warn(f"{name}: {w}" for name, lines in job_run.warnings.items() for w in lines)
     aborted = job_run.summary[job_run.summary["status"] != "Success"]
     for _, r in aborted.iterrows():
         sys.stderr.write(f"hes: error: run {r['run']} aborted: {r['error']}\n")

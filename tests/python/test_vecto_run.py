@@ -218,10 +218,11 @@ def synthetic_results(folder, ours: pd.DataFrame, co2_factor=1.02, distance_fact
     rows = []
     for i, (_, r) in enumerate(ours.iterrows()):
         km = r["distance_km"] * (distance_factor if i == 1 else 1.0)
-        rows.append(f"0-{i},job.vecto,{r['cycle']},Success,{r['time_s']},{km},{km / r['time_s'] * 3600},"
+        rows.append(f"0-{i},small job.vecto,{r['cycle']},Success,{r['time_s']},{km},{km / r['time_s'] * 3600},"
                     f"{r['fc_map_g_per_km'] * co2_factor},{r['fc_final_g_per_km'] * co2_factor},{r['co2_g_per_km'] * co2_factor},"
                     f"{r['mass_kg']},{r['loading_kg']},1.0\n")
-    rows.append("0-9,job.vecto,b.vdri,Aborted - the vehicle cannot follow the cycle,,,,,,,14500,10000,\n")
+    rows.append("0-9,small job.vecto,b.vdri,Aborted - the vehicle cannot follow the cycle,,,,,,,14500,10000,\n")
+    rows.append("1-0,Jobs\\other.vecto,b.vdri,Success,60,0.25,15,200,200,632,14500,10000,1.0\n")
     head = VSUM_HEAD if drop is None else VSUM_HEAD.replace(drop + ",", "")
     if drop:
         index = VSUM_HEAD.strip().split(",").index(drop)
@@ -244,7 +245,8 @@ def test_compare_missions_run_by_run_on_a_synthetic_vsum(tmp_path, capsys):
     assert c.runs[1].difference_percent("distance_km") == pytest.approx(100 * (1 / 1.005 - 1), abs=1e-6)
     assert any("b: distance" in w and "over 0.1 %" in w for w in c.warnings())
     assert not any("city_a: distance" in w for w in c.warnings())
-    assert len(c.excluded) == 1 and c.excluded[0]["reason"].startswith("VECTO status 'Aborted")
+    assert len(c.excluded) == 2 and c.excluded[0]["reason"].startswith("VECTO status 'Aborted")
+    assert c.excluded[1]["reason"] == "a run of another job ('Jobs\\other.vecto')"
     # The command line: the same table and the report files.
     assert cli.main(["vecto", "compare", str(job), str(results), "--missions", "--out", str(tmp_path / "rep")]) == 0
     text = capsys.readouterr().out

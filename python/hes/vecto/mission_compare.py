@@ -186,7 +186,10 @@ def compare_missions(job_path, results_dir, declaration_dir=None, *, shift_strat
         cycle = str(row.get("Cycle [-]"))
         label = {"vecto_job": str(row.get("Job [-]", f"row {line}")), "row": line, "cycle": cycle,
                  "loading_kg": row.get("Loading [kg]")}
-        problem = _check_row(row, f"{files.file_name(vsum)}: row {line}")
+        other_job = row.get("Input File [-]")
+        problem = (f"a run of another job ({files.show(other_job, 80)})" if isinstance(other_job, str) and
+                   _key(Path(other_job.replace("\\", "/")).name) != _key(job_path.name) else None)
+        problem = problem or _check_row(row, f"{files.file_name(vsum)}: row {line}")
         if problem:
             excluded.append({**label, "reason": problem})
             continue

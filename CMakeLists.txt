@@ -47,6 +47,8 @@ add_library(hes_core STATIC
   cpp/src/components.cpp
   cpp/src/vehicle_json.cpp
   cpp/src/cycle.cpp
+  cpp/src/distance_cycle.cpp
+  cpp/src/simulate_distance.cpp
   cpp/src/model/options.cpp
   cpp/src/prepare.cpp
   cpp/src/simulate.cpp

@@ -87,7 +87,71 @@ void register_inputs(py::module_& m) {
         });
     py::class_<hes::Cycle>(m, "Cycle")
         .def_property_readonly("steps", &hes::Cycle::steps)
-        .def_readonly("phase_names", &hes::Cycle::phase_names);
+        .def_readonly("phase_names", &hes::Cycle::phase_names)
+        .def_property_readonly("distance_based", &hes::Cycle::distance_based)
+        // Distance cycles: the rows after VECTO's preprocessing (merged rows, stop rows) and the length.
+        .def_property_readonly("length_m", [](const hes::Cycle& c) { return c.distance ? c.distance->length_m() : 0.0; })
+        .def_property_readonly("rows", [](const hes::Cycle& c) {
+            py::dict d;
+            if (!c.distance) return d;
+            std::vector<double> v, approach;
+            for (double x : c.distance->speed_mps) v.push_back(x * 3.6);
+            for (double x : c.distance->approach_mps) approach.push_back(x * 3.6);
+            d["distance_m"] = c.distance->distance_m;
+            d["speed_kmh"] = v;
+            d["approach_kmh"] = approach;
+            d["stop_s"] = c.distance->stop_s;
+            d["altitude_m"] = c.distance->altitude_m;
+            return d;
+        })
+        .def_property_readonly("acceleration_limits", [](const hes::Cycle& c) -> py::object {
+            if (!c.distance) return py::none();
+            const hes::AccelerationLimits& a = c.acceleration ? *c.acceleration : hes::declaration_truck_acceleration();
+            return py::cast(a);
+        });
+    py::class_<hes::AccelerationLimits>(m, "AccelerationLimits")
+        .def_readonly("source", &hes::AccelerationLimits::source)
+        .def("acc", &hes::AccelerationLimits::acc, py::arg("speed_mps"))
+        .def("dec", &hes::AccelerationLimits::dec, py::arg("speed_mps"))
+        .def("braking_distance", &hes::AccelerationLimits::braking_distance, py::arg("from_mps"), py::arg("to_mps"))
+        .def("acceleration_distance", &hes::AccelerationLimits::acceleration_distance, py::arg("from_mps"), py::arg("to_mps"));
+    m.def("declaration_truck_acceleration", [] { return hes::declaration_truck_acceleration(); });
+    m.def("parse_vacc", &hes::parse_vacc_csv, py::arg("text"), py::arg("source") = "acceleration_limits");
+    m.def(
+        "build_acceleration_limits",
+        [](const DoubleArray& v, const DoubleArray& acc, const DoubleArray& dec, const std::string& source) {
+            return hes::build_acceleration_limits(to_vector(v), to_vector(acc), to_vector(dec), source);
+        },
+        py::arg("speed_kmh"), py::arg("acc_mps2"), py::arg("dec_mps2"), py::arg("source") = "acceleration_limits");
+    m.def(
+        "with_acceleration_limits",
+        [](const hes::Cycle& c, const hes::AccelerationLimits& a) {
+            if (!c.distance) throw hes::InputError("acceleration_limits", "apply to distance-based cycles (.vdri) only");
+            hes::Cycle out = c;
+            out.acceleration = std::make_shared<const hes::AccelerationLimits>(a);
+            return out;
+        },
+        py::arg("cycle"), py::arg("limits"), "The distance cycle with the driver's acceleration limits.");
+    m.def("parse_vdri", [](const std::string& text, const std::string& source) { return hes::distance_cycle(hes::parse_vdri_csv(text, source)); },
+          py::arg("text"), py::arg("source") = "cycle");
+    m.def("parse_cycle_text", &hes::parse_cycle_text, py::arg("text"), py::arg("path"), py::arg("source") = "cycle",
+          "A cycle file's text by its name: .vdri is VECTO's distance-based format, else our CSV.");
+    m.def(
+        "build_distance_cycle",
+        [](const DoubleArray& s, const DoubleArray& v, const DoubleArray& grade, const DoubleArray& altitude, const DoubleArray& stop,
+           const DoubleArray& padd, const std::string& source) {
+            hes::DistanceCycleColumns c{to_vector(s), to_vector(v), to_vector(grade), to_vector(altitude), to_vector(stop), to_vector(padd)};
+            return hes::distance_cycle(hes::build_distance_cycle(c, source));
+        },
+        py::arg("distance_m"), py::arg("speed_kmh"), py::arg("grade_percent"), py::arg("altitude_m"), py::arg("stop_s"),
+        py::arg("padd_kw"), py::arg("source") = "cycle");
+    m.def(
+        "time_trace",
+        [](const hes::Cycle& c) {
+            if (!c.distance) throw hes::InputError("cycle", "is already time-based");
+            return hes::time_trace(*c.distance, c.acceleration ? *c.acceleration : hes::declaration_truck_acceleration());
+        },
+        py::arg("cycle"), "A distance cycle as the time trace the driver \"trace\" follows.");
 
     m.def("load_vehicle_json", &hes::load_vehicle_json, py::arg("text"));
     m.def(

@@ -76,13 +76,22 @@ void register_prepared(py::module_& m) {
         .def(
             "run",
             [](const Prepared& p, const hes::Cycle& cycle, const InputTuple& cycle_input, const py::dict& variant,
-               bool record_steps) {
+               bool record_steps, const ModelOverrides& model_options) {
                 const hes::Variant x = variant_from(variant, "");
                 std::vector<hes::InputRecord> inputs{p.vehicle_input, record(cycle_input)};
+                // Per-run model options (the driver, a shift strategy): a copy of the prepared
+                // vehicle with them set, sharing every table.
+                std::shared_ptr<const hes::PreparedVehicle> prepared = p.prepared;
+                if (!model_options.empty()) {
+                    auto copy = std::make_shared<hes::PreparedVehicle>(*p.prepared);
+                    for (const auto& [key, value] : model_options) hes::set_model_option(copy->options.model, key, value);
+                    prepared = copy;
+                }
                 py::gil_scoped_release release;
-                return hes::run_prepared(*p.prepared, cycle, std::move(inputs), x, record_steps);
+                return hes::run_prepared(*prepared, cycle, std::move(inputs), x, record_steps);
             },
-            py::arg("cycle"), py::arg("cycle_input"), py::arg("variant") = py::dict(), py::arg("record_steps") = true)
+            py::arg("cycle"), py::arg("cycle_input"), py::arg("variant") = py::dict(), py::arg("record_steps") = true,
+            py::arg("model_options") = ModelOverrides{})
         .def(
             "summaries_many",
             [](const Prepared& p, const std::vector<const hes::Cycle*>& cycles, const std::vector<InputTuple>& cycle_inputs,

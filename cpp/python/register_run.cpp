@@ -57,8 +57,10 @@ void register_run(py::module_& m) {
     m.def(
         "run_files",
         [](std::optional<std::string> vehicle_path, std::optional<std::string> cycle_path,
-           std::optional<double> payload_fraction, std::optional<double> passengers, bool record_steps, const std::string& model, const ModelOverrides& model_options, const std::vector<double>& whtc) {
+           std::optional<double> payload_fraction, std::optional<double> passengers, bool record_steps, const std::string& model, const ModelOverrides& model_options, const std::vector<double>& whtc,
+           std::optional<std::string> acceleration_limits_path) {
             hes::RunRequest rq;
+            rq.acceleration_limits_path = acceleration_limits_path;
             rq.vehicle_path = vehicle_path;
             rq.cycle_path = cycle_path;
             rq.loading = {payload_fraction, passengers};
@@ -71,7 +73,8 @@ void register_run(py::module_& m) {
         },
         py::arg("vehicle_path") = py::none(), py::arg("cycle_path") = py::none(), py::arg("payload_fraction") = py::none(),
         py::arg("passengers") = py::none(), py::arg("record_steps") = true, py::arg("model") = "paper",
-        py::arg("model_options") = ModelOverrides{}, py::arg("whtc_weights_outside_phases") = std::vector<double>{});
+        py::arg("model_options") = ModelOverrides{}, py::arg("whtc_weights_outside_phases") = std::vector<double>{},
+        py::arg("acceleration_limits_path") = py::none());
 }
 
 }  // namespace hes_python

@@ -186,7 +186,20 @@ Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
 }
 
 Cycle load_cycle_file(const std::string& path) {
-    return parse_cycle_csv(read_input_file(path, "cycle"), "cycle");
+    return parse_cycle_text(read_input_file(path, "cycle"), path, "cycle");
+}
+
+Cycle distance_cycle(DistanceCycle d) {
+    Cycle c;
+    c.distance = std::make_shared<const DistanceCycle>(std::move(d));
+    return c;
+}
+
+Cycle parse_cycle_text(const std::string& text, const std::string& path, const std::string& source) {
+    std::string ext = path.size() >= 5 ? path.substr(path.size() - 5) : "";
+    for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (ext == ".vdri") return distance_cycle(parse_vdri_csv(text, path));  // errors name the file
+    return parse_cycle_csv(text, source);
 }
 
 }  // namespace hes

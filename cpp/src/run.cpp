@@ -247,7 +247,14 @@ RunOutput run(const RunRequest& rq) {
     inputs.push_back({"cycle", !rq.cycle_path ? std::string("embedded:") + default_cycle_name() : *rq.cycle_path,
                       sha256_hex(cycle_text)});
     Vehicle vehicle = load_vehicle_json(vehicle_text);
-    const Cycle cycle = parse_cycle_csv(cycle_text, "cycle");
+    Cycle cycle = rq.cycle_path ? parse_cycle_text(cycle_text, *rq.cycle_path, "cycle") : parse_cycle_csv(cycle_text, "cycle");
+    if (rq.acceleration_limits_path) {
+        if (rq.acceleration_limits_path->empty()) throw InputError("acceleration limits file", "empty path");
+        if (!cycle.distance_based()) throw InputError("acceleration_limits", "apply to distance-based cycles (.vdri) only");
+        const std::string text = read_input_file(*rq.acceleration_limits_path, "acceleration limits");
+        cycle.acceleration = std::make_shared<const AccelerationLimits>(parse_vacc_csv(text, *rq.acceleration_limits_path));
+        inputs.push_back({"acceleration_limits", *rq.acceleration_limits_path, sha256_hex(text)});
+    }
     return run_loaded(std::move(vehicle), cycle, std::move(inputs), rq.loading, rq.options);
 }
 

@@ -86,13 +86,17 @@ def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, st
 
 
 def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
-    """Cycle from None (embedded demonstration cycle), a CSV path, a DataFrame or a dict of columns
-    (time_s, speed_kmh, optional grade_percent or altitude_m, optional phase)."""
+    """Cycle from None (embedded demonstration cycle), a CSV path, a VECTO distance-based `.vdri`
+    path, a DataFrame or a dict of columns (time_s, speed_kmh, optional grade_percent or
+    altitude_m, optional phase), or a cycle loaded before."""
     if cycle is None:
         return _default_cycle()
+    if isinstance(cycle, _core.Cycle):
+        return cycle, ("cycle", "python:cycle", "")
     if isinstance(cycle, (str, os.PathLike)):
         text = _read(cycle, "cycle")
-        return _core.parse_cycle_csv(text.decode("utf-8", errors="replace"), "cycle"), (
+        # .vdri: VECTO's distance-based cycle (s, v, grad, stop; docs/vecto.md), else our CSV.
+        return _core.parse_cycle_text(text.decode("utf-8", errors="replace"), os.fspath(cycle), "cycle"), (
             "cycle", os.fspath(cycle), _core.sha256_hex(text))
     if isinstance(cycle, (pd.DataFrame, Mapping)):
         columns = {k: cycle[k] for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "phase", "gear") if k in cycle}
@@ -207,7 +211,8 @@ def _result(output) -> Result:
 def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float | None = None,
              passengers: int | None = None, record_steps: bool = True,
              whtc_weights_outside_phases: tuple[float, float, float] | None = None, model: str = "paper",
-             model_options: Mapping[str, Any] | None = None, whtc_weights: tuple | None = None) -> Result:
+             model_options: Mapping[str, Any] | None = None, whtc_weights: tuple | None = None,
+             driver: str | None = None, shift_strategy: str | None = None, acceleration_limits: Any = None) -> Result:
     """Simulates `vehicle` over `cycle` (defaults: the embedded truck and demonstration cycle).
 
     payload_fraction and passengers override the vehicle file's loading; whtc_weights_outside_phases
@@ -216,11 +221,17 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     is its deprecated old name.
     model is "paper" (the HES paper, default) or "vecto" (VECTO 3.0.1 parity); model_options
     override single options, e.g. {"fuel_map": "bilinear"} (docs/model.md lists them).
+    driver: "trace" (follow a time trace) or "vecto" (VECTO's distance-based driver); default: trace
+    on time cycles, vecto on distance cycles (.vdri). shift_strategy: the model option of that name.
+    acceleration_limits: the driver's limits on a distance cycle, a `.vacc` path or a dict
+    {"speed_kmh": [...], "acc_mps2": [...], "dec_mps2": [...]} (default: declaration Truck.vacc).
     Bad input raises hes.InputError naming the field.
     """
     _check_loading(payload_fraction, passengers)
     v, v_record = load_vehicle(vehicle)
     c, c_record = load_cycle(cycle)
+    c, limits_record = _with_limits(c, acceleration_limits)
+    model_options = _driver_options(model_options, driver, shift_strategy)
     if whtc_weights is not None:
         warnings.warn("hes.simulate(whtc_weights=...) is deprecated: use whtc_weights_outside_phases", DeprecationWarning, 2)
         whtc_weights_outside_phases = whtc_weights if whtc_weights_outside_phases is None else whtc_weights_outside_phases
@@ -228,10 +239,58 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     if len(weights) != 3:
         _core.raise_input_error("whtc_weights_outside_phases", "needs three weights: urban, rural, motorway")
     overrides = [(str(k), str(v).lower() if isinstance(v, bool) else str(v)) for k, v in (model_options or {}).items()]
-    output = _core.run_loaded(v, c, [v_record, c_record], None if payload_fraction is None else float(payload_fraction),
+    records = [v_record, c_record] + ([limits_record] if limits_record else [])
+    output = _core.run_loaded(v, c, records, None if payload_fraction is None else float(payload_fraction),
                               None if passengers is None else float(passengers), bool(record_steps),
                               tuple(float(w) for w in weights), str(model), overrides)
     return _result(output)
+
+
+def load_acceleration_limits(limits: Any) -> tuple[_core.AccelerationLimits, tuple[str, str, str]]:
+    """The driver's acceleration limits from a `.vacc` path or a dict {"speed_kmh", "acc_mps2",
+    "dec_mps2"} (lists of numbers); validated in C++. Returns them and their input record."""
+    if isinstance(limits, _core.AccelerationLimits):
+        return limits, ("acceleration_limits", limits.source, "")
+    if isinstance(limits, Mapping):
+        missing = [k for k in ("speed_kmh", "acc_mps2", "dec_mps2") if k not in limits]
+        if missing:
+            _core.raise_input_error(f"acceleration_limits.{missing[0]}", "missing (give speed_kmh, acc_mps2, dec_mps2)")
+        unknown = [k for k in limits if k not in ("speed_kmh", "acc_mps2", "dec_mps2")]
+        if unknown:
+            _core.raise_input_error(f"acceleration_limits.{unknown[0]}", "unknown key (speed_kmh, acc_mps2, dec_mps2)")
+        arrays = {}
+        for k in ("speed_kmh", "acc_mps2", "dec_mps2"):
+            try:
+                arrays[k] = np.ascontiguousarray(limits[k], dtype=np.float64)
+            except (TypeError, ValueError):
+                _core.raise_input_error(f"acceleration_limits.{k}", "must hold numbers")
+        built = _core.build_acceleration_limits(arrays["speed_kmh"], arrays["acc_mps2"], arrays["dec_mps2"], "acceleration_limits")
+        digest = hashlib.sha256(b"".join(a.tobytes() for a in arrays.values())).hexdigest()
+        return built, ("acceleration_limits", "python:dict", digest)
+    if isinstance(limits, (str, os.PathLike)):
+        text = _read(limits, "acceleration limits")
+        return _core.parse_vacc(text.decode("utf-8", errors="replace"), os.fspath(limits)), (
+            "acceleration_limits", os.fspath(limits), _core.sha256_hex(text))
+    _core.raise_input_error("acceleration_limits", f"must be a .vacc path or a dict, got {type(limits).__name__}")
+
+
+def _with_limits(cycle, limits):
+    if limits is None:
+        return cycle, None
+    built, record = load_acceleration_limits(limits)
+    return _core.with_acceleration_limits(cycle, built), record
+
+
+def _driver_options(model_options, driver, shift_strategy) -> dict:
+    """driver= and shift_strategy= as the model options of those names (the options table)."""
+    options = dict(model_options or {})
+    for key, value in (("driver", driver), ("shift_strategy", shift_strategy)):
+        if value is None:
+            continue
+        if not isinstance(value, str):
+            _core.raise_input_error(key, f"must be a string, got {type(value).__name__}")
+        options[key] = value
+    return options
 
 
 def _check_loading(payload_fraction, passengers) -> None:
@@ -277,13 +336,17 @@ class PreparedVehicle:
         return dict(self._prepared.options)
 
     def simulate(self, cycle: Any = None, *, payload_fraction: float | None = None, passengers: int | None = None,
-                 record_steps: bool = True, **variant) -> Result:
-        """One run over `cycle` (default: the demonstration cycle), with an optional variant."""
+                 record_steps: bool = True, driver: str | None = None, shift_strategy: str | None = None,
+                 acceleration_limits: Any = None, **variant) -> Result:
+        """One run over `cycle` (default: the demonstration cycle), with an optional variant.
+        driver, shift_strategy and acceleration_limits as in hes.simulate."""
         _check_loading(payload_fraction, passengers)
         c, c_record = load_cycle(cycle)
+        c, _ = _with_limits(c, acceleration_limits)
         variant = dict(variant, payload_fraction=None if payload_fraction is None else float(payload_fraction),
                        passengers=None if passengers is None else float(passengers))  # numpy numbers too
-        return _result(self._prepared.run(c, c_record, variant, bool(record_steps)))
+        return _result(self._prepared.run(c, c_record, variant, bool(record_steps),
+                                          _overrides(_driver_options(None, driver, shift_strategy))))
 
     def simulate_many(self, cycles_or_cycle: Any = None, variants: list[Mapping[str, Any]] | None = None, *,
                       threads: int = 0, record_steps: bool = False) -> list[dict]:

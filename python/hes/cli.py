@@ -20,7 +20,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", parser_class=_OneLineParser)
     run = sub.add_parser("run", help="simulate one vehicle over one driving cycle")
     run.add_argument("vehicle", nargs="?", default=None, help="vehicle file (JSON); default: the embedded generic 6.3 l truck")
-    run.add_argument("--cycle", default=None, help="cycle file (CSV); default: the embedded demonstration cycle")
+    run.add_argument("--cycle", default=None, help="cycle file (CSV, or a VECTO distance-based .vdri); default: the embedded demonstration cycle")
     run.add_argument("--out", default="", help="directory for summary.json and steps.csv")
     run.add_argument("--payload-fraction", type=float, default=None, help="payload as a fraction of the maximum (0..1)")
     # A float, so that 2.5 or 1e9 reach the C++ check (hes::check_loading) and get hes_cli's message.
@@ -34,6 +34,10 @@ def _parser() -> argparse.ArgumentParser:
                           "(that is hes certify --factors)")
     run.add_argument("--whtc-weights", nargs=3, type=float, default=None, dest="whtc_weights_deprecated",
                      help=argparse.SUPPRESS)  # the old name, deprecated
+    run.add_argument("--driver", default=None, choices=("trace", "vecto"),
+                     help="trace: follow a time trace; vecto: VECTO's distance-based driver (default: by the cycle)")
+    run.add_argument("--acceleration-limits", default=None, metavar="FILE.vacc",
+                     help="the driver's acceleration limits on a .vdri cycle (default: declaration Truck.vacc)")
     run.add_argument("--no-steps", action="store_true", help="summary only: no per-step table")
     run.add_argument("--quiet", action="store_true", help="do not print the summary")
     vecto = sub.add_parser("vecto", help="VECTO files: import a job, compare with VECTO's results")
@@ -104,13 +108,15 @@ def _run(args) -> int:
         if not eq:
             _core.raise_input_error("option", f'must be KEY=VALUE, got "{kv}"')
         overrides.append((key, value))
+    if args.driver is not None:
+        overrides.append(("driver", args.driver))
     whtc = list(args.whtc_weights_outside_phases)
     if args.whtc_weights_deprecated is not None:
         sys.stderr.write("hes: warning: --whtc-weights is deprecated, use --whtc-weights-outside-phases (it weights the "
                          "WHTC factors of steps outside named phases; the Table 2 phase weighting is hes certify)\n")
         whtc = whtc or list(args.whtc_weights_deprecated)
     out = _core.run_files(args.vehicle, args.cycle, args.payload_fraction, args.passengers, not args.no_steps,
-                          args.model, overrides, whtc)
+                          args.model, overrides, whtc, args.acceleration_limits)
     if args.out:
         out.write(args.out)
     if not args.quiet:

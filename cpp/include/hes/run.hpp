@@ -30,6 +30,7 @@ struct InputRecord {
 struct RunRequest {
     std::optional<std::string> vehicle_path;  // not given: the embedded default; "" is refused ("empty path")
     std::optional<std::string> cycle_path;    // not given: the embedded default; "" is refused
+    std::optional<std::string> acceleration_limits_path;  // a .vacc for a distance cycle's driver
     LoadingOverride loading;
     Options options;
 };

@@ -37,6 +37,9 @@ public:
         st_.history = h;
     }
 
+    // The step's length alone (a distance-based driver's search changes dt with the end speed).
+    void set_step_dt(double dt) { st_.step_dt = dt; }
+
     OperatingPoint standstill() { return hes::standstill(p_.engine, st_); }
 
     double fuel_rate(const OperatingPoint& op) { return fuel_map_rate(p_.engine, op, st_); }

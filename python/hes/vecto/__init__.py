@@ -5,3 +5,14 @@ from . import compare, declaration, files, importer
 from .importer import ImportedRun, load_job, write_imported
 
 __all__ = ["compare", "declaration", "files", "importer", "ImportedRun", "load_job", "write_imported"]
+
+
+def mission_cycle(path):
+    """A VECTO distance-based cycle (.vdri, e.g. declaration/MissionCycles/LongHaul.vdri) as the
+    cycle object hes.simulate and PreparedVehicle.simulate take (the same as hes.load_cycle)."""
+    from ..api import load_cycle
+
+    return load_cycle(path)[0]
+
+
+__all__ += ["mission_cycle"]

@@ -1,0 +1,307 @@
+// VECTO's driver on a distance-based cycle (vecto-model-notes section 6), the second driver
+// beside the time-based TraceFollower. It decides each step's length in distance (0.5 s of
+// travel at the start speed, 1 m to drive off, cut to land on cycle rows and on the start of
+// look-ahead actions) and the end speed it aims at: accelerate towards the target within the
+// .vacc limits, coast (engine on its drag curve) or brake ahead of a lower target, coast up to
+// target + 5 km/h downhill (overspeed), halt at stops for their duration. When the engine cannot
+// deliver the wished speed, reduce_speed finds the full-load end speed over the same distance.
+//
+// The loop (cpp/src/simulate_distance.cpp) asks plan() for a step, lets the shift strategy solve
+// it (the Shift concept of shift_strategy.hpp, unchanged: a strategy calls reduce_speed when no
+// gear can deliver), then asks settle() whether the solved point calls for coasting instead.
+// For a VECTO shift strategy: step_distance() is the step's fixed distance, so a step's dt
+// follows from its end speed as dt = 2 ds / (v0 + v1); roll() is the end speed with the clutch
+// open (gearbox output power 0) over that distance.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+#include "hes/distance_cycle.hpp"
+#include "../powertrain/step.hpp"
+#include "step_input.hpp"
+
+namespace hes {
+
+enum class DriverAction : int { Halt = 0, Accelerate = 1, Coast = 2, Brake = 3, Roll = 4 };
+
+struct DriverStep {
+    DriverAction action = DriverAction::Accelerate;
+    double ds = 0;         // step length (m); 0 for a halt
+    double dt = 0;         // halt duration (s); else derived from ds and the end speed
+    double v1 = 0;         // wished end speed
+    double target = 0;     // the cycle's target speed at the step (for the step table)
+    double v_max = 0;      // highest end speed allowed (target, or target + 5 km/h with overspeed)
+    double grade = 0;      // rise over run over [s, s + ds]
+    bool overspeed = false;
+    bool done = false;     // the cycle is finished
+};
+
+class VectoDriver {
+public:
+    // Declaration parameters (notes 6): look-ahead coasting from 50 km/h at 0.5 m/s2, overspeed
+    // +5 km/h downhill above 50 km/h, 0.5 s steps, 1 m drive-off.
+    static constexpr double kLacMinSpeed = 50 / 3.6, kLacDeceleration = 0.5, kLookAheadFactor = 1.2;
+    static constexpr double kOverspeed = 5 / 3.6, kOverspeedMinTarget = 50 / 3.6;
+    static constexpr double kStepTime = 0.5, kDriveOffDistance = 1.0, kMinStep = 0.25, kBrakeMargin = 0.1;
+    static constexpr double kCoastEndSpeed = 5 / 3.6;
+
+    // kinematic: no powertrain (the time trace of a distance cycle): no coasting, no overspeed.
+    VectoDriver(const DistanceCycle& c, const AccelerationLimits& a, bool kinematic = false)
+        : c_(c), a_(a), kinematic_(kinematic) {
+        halt_pending_ = c_.stop_s[0] > 0;
+    }
+
+    double step_distance() const { return ds_; }
+
+    // The next step from position s at speed v.
+    DriverStep plan(double s, double v) {
+        DriverStep st;
+        const std::size_t n = c_.rows();
+        while (row_ + 1 < n && s >= c_.distance_m[row_ + 1] - kEps) {
+            ++row_;
+            halt_pending_ = c_.stop_s[row_] > 0;
+            halt_phase_ = 0;
+            if (mode_row_ == row_) mode_row_ = kNone;
+        }
+        // Halt: a stop longer than 1.5 s runs as 0.5 s + (stop - 1 s) + 0.5 s (notes 6.4).
+        if (halt_pending_ && v <= 0) {
+            const double stop = c_.stop_s[row_];
+            st.action = DriverAction::Halt;
+            st.v1 = 0, st.target = 0, st.v_max = 0;
+            st.grade = segment_grade(s, 1.0);
+            if (stop > 1.5) {
+                st.dt = halt_phase_ == 1 ? stop - 1.0 : 0.5;
+                if (++halt_phase_ == 3) halt_pending_ = false;
+            } else {
+                st.dt = stop;
+                halt_pending_ = false;
+            }
+            ds_ = 0;
+            return st;
+        }
+        if (row_ + 1 >= n || s >= c_.length_m() - kEps) {
+            st.done = true;
+            return st;
+        }
+        const double target = c_.speed_mps[row_];
+        const double s_next = c_.distance_m[row_ + 1];
+        double ds = v > 0 ? std::max(kStepTime * v, 2 * kMinStep) : kDriveOffDistance;
+        // Land on the next row; a small leftover is taken into this step.
+        if (s + ds > s_next - 2 * kMinStep) ds = s_next - s;
+        st.target = target;
+
+        // Look-ahead: the nearest start of a coasting or braking action towards a lower target.
+        if (mode_row_ == kNone && v > 0) {
+            const double window = std::max(kLookAheadFactor * v * v / (2 * kLacDeceleration), ds);
+            double best = 1e300;
+            std::size_t best_row = kNone;
+            bool best_coast = false;
+            for (std::size_t j = row_ + 1; j < n && c_.distance_m[j] - s <= window; ++j) {
+                const double vn = approach(j);
+                if (vn >= v) continue;
+                const bool coast = !kinematic_ && v >= kLacMinSpeed;
+                const double start = coast ? c_.distance_m[j] - (v * v - vn * vn) / (2 * kLacDeceleration)
+                                           : brake_start(j, v);
+                if (start < best) best = start, best_row = j, best_coast = coast;
+            }
+            if (best_row != kNone) {
+                if (best <= s + kMinStep) {
+                    mode_row_ = best_row, mode_coast_ = best_coast;
+                } else if (s + ds > best - kMinStep) {
+                    ds = best - s;  // land on the action's start
+                }
+            }
+        }
+
+        if (mode_row_ != kNone) {
+            const std::size_t j = mode_row_;
+            const double vn = approach(j), sj = c_.distance_m[j];
+            const double to_go = sj - s;
+            if (v <= vn + 1e-9) {
+                // Slowed down in time: hold the lower target until its row.
+                st.action = DriverAction::Accelerate;
+                st.v1 = accelerate(v, vn, ds);
+            } else if (mode_coast_ && v >= kCoastEndSpeed && s < brake_start(j, v) - kMinStep) {
+                // Coast phase, until braking with the .vacc deceleration must begin.
+                const double b = brake_start(j, v);
+                if (s + ds > b - kMinStep) ds = b - s;
+                st.action = DriverAction::Coast;
+                st.v1 = std::sqrt(std::max(0.0, v * v - 2 * kLacDeceleration * ds));  // refined by settle()
+            } else {
+                // Brake phase: a constant deceleration that reaches vn exactly at the row.
+                if (to_go <= ds + 2 * kMinStep || to_go <= 2 * kMinStep) {
+                    ds = to_go;
+                    st.v1 = vn;
+                } else {
+                    const double a = (vn * vn - v * v) / (2 * to_go);
+                    st.v1 = std::sqrt(std::max(0.0, v * v + 2 * a * ds));
+                }
+                st.action = DriverAction::Brake;
+            }
+            st.v_max = std::max(st.v1, target);
+        } else {
+            st.action = DriverAction::Accelerate;
+            st.v1 = accelerate(v, target, ds);
+        }
+        st.ds = ds;
+        st.grade = segment_grade(s, ds);
+        st.overspeed = !kinematic_ && st.action == DriverAction::Accelerate && st.grade < 0 && target > kOverspeedMinTarget;
+        if (st.action == DriverAction::Accelerate) st.v_max = st.overspeed ? target + kOverspeed : std::max(st.v1, target);
+        ds_ = ds;
+        return st;
+    }
+
+    // After the shift strategy solved the wished point in its gear: coasting where the action is
+    // Coast, or where the engine would motor and the brakes hold the target while overspeed is
+    // allowed (coast up to target + 5 km/h, then brake to hold it). May change v1 and op.
+    void settle(Powertrain& pt, const DriverStep& st, const StepInput& in, double& v1, OperatingPoint& op) {
+        if (op.gear <= 0 || op.clutch == kClutchOpen) return;
+        const bool underload = op.fuel_cut && op.p[kBrake] > 0;
+        if (st.action == DriverAction::Coast) {
+            // Engine on drag; deceleration at most the LAC 0.5 m/s2, acceleration at most acc(v).
+            const double lo = std::sqrt(std::max(0.0, in.v0 * in.v0 - 2 * kLacDeceleration * st.ds));
+            const double hi = std::min(accelerate(in.v0, 1e3, st.ds), std::max(st.v_max, lo));
+            coast(pt, in, op.gear, lo, hi, v1, op);
+        } else if (st.action == DriverAction::Accelerate && st.overspeed && underload) {
+            coast(pt, in, op.gear, v1, std::max(v1, std::min(st.v_max, accelerate(in.v0, 1e3, st.ds))), v1, op);
+        }
+    }
+
+    // Full-load acceleration: the highest end speed over this step's distance that some gear can
+    // deliver (Shift concept: called by the strategy when no gear can deliver the wished v1).
+    template <class Shift>
+    OperatingPoint reduce_speed(Powertrain& pt, Shift& shift, const StepInput& in, int preferred_gear, double& v1) {
+        constexpr int kIterations = 40;
+        const double v0 = in.v0, ds = ds_;
+        const Slope& grade = *in.grade;
+        auto dt_of = [&](double v_end) { return 2 * ds / std::max(v0 + v_end, 1e-6); };
+        // The lowest end speed: stopping within the step (or, driving off, a crawl).
+        double lo = v0 > 0 ? 0.0 : 0.05, hi = v1;
+        OperatingPoint q, at_lo;
+        pt.set_step_dt(dt_of(lo));
+        int g_lo = shift.feasible_gear(pt, v0, lo, dt_of(lo), grade, preferred_gear, q);
+        at_lo = q;
+        for (int it = 0; it < kIterations && g_lo != 0 && hi - lo > 1e-7; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            pt.set_step_dt(dt_of(mid));
+            const int gm = shift.feasible_gear(pt, v0, mid, dt_of(mid), grade, g_lo, q);
+            if (gm != 0) lo = mid, g_lo = gm, at_lo = q;
+            else hi = mid;
+        }
+        v1 = g_lo == 0 ? 0.0 : lo;
+        pt.set_step_dt(dt_of(v1));
+        return g_lo == 0 ? pt.standstill() : at_lo;
+    }
+
+    // Rolling with the clutch open: the end speed over this step's distance at which the gearbox
+    // output power is 0 (the brakes take any surplus above v_max).
+    OperatingPoint roll(Powertrain& pt, const StepInput& in, double v_max, double& v1) {
+        const double v0 = in.v0, ds = ds_;
+        auto solve = [&](double v_end, OperatingPoint& op) {
+            const double dt = 2 * ds / std::max(v0 + v_end, 1e-6);
+            pt.set_step_dt(dt);
+            pt.solve_into(op, v0, v_end, dt, *in.grade, 0);
+        };
+        // In neutral the surplus goes to the brakes, a deficit to traction_shortfall: roll where both vanish.
+        double lo = 0, hi = std::max(v_max, v0) + 5;
+        OperatingPoint op;
+        for (int it = 0; it < 50 && hi - lo > 1e-7; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            solve(mid, op);
+            if (op.p[kBrake] > 0) lo = mid;  // could roll faster
+            else hi = mid;
+        }
+        v1 = std::min(lo, v_max);
+        solve(v1, op);
+        return op;
+    }
+
+    std::size_t row() const { return row_; }
+
+private:
+    static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+    static constexpr double kEps = 1e-7;
+
+    // The speed the vehicle must have slowed to on reaching row j: 0 at a stop; a downhill row
+    // with a target above 50 km/h may be passed 5 km/h faster (overspeed).
+    double approach(std::size_t j) const {
+        double vn = c_.approach_mps[j];
+        if (!kinematic_ && vn > kOverspeedMinTarget && j + 1 < c_.rows() && c_.altitude_m[j + 1] < c_.altitude_m[j]) vn += kOverspeed;
+        return vn;
+    }
+
+    double brake_start(std::size_t j, double v) const {
+        return c_.distance_m[j] - a_.braking_distance(v, approach(j)) - kBrakeMargin;
+    }
+
+    // Towards `target` over ds within [dec(v), acc(v)] (notes 6.1 Accelerate).
+    double accelerate(double v, double target, double ds) const {
+        double a = (target * target - v * v) / (2 * ds);
+        a = std::min(std::max(a, a_.dec(v)), a_.acc(v));
+        return std::sqrt(std::max(0.0, v * v + 2 * a * ds));
+    }
+
+    double segment_grade(double s, double ds) {
+        const double h0 = c_.altitude_at(s, hint_);
+        const double h1 = c_.altitude_at(s + ds, hint_);
+        if (ds > 0) return (h1 - h0) / ds;
+        // At rest: the gradient of the row's segment.
+        const std::size_t i = std::min(row_, c_.rows() - 2);
+        return (c_.altitude_m[i + 1] - c_.altitude_m[i]) / (c_.distance_m[i + 1] - c_.distance_m[i]);
+    }
+
+    // The end speed in [lo, hi] at which the engine sits on its drag curve with no brake
+    // (regula falsi on the engine's power above drag, minus the brake power); the bound when the
+    // drag point lies outside.
+    void coast(Powertrain& pt, const StepInput& in, int gear, double lo, double hi, double& v1, OperatingPoint& op) {
+        const double v0 = in.v0, ds = ds_;
+        auto f = [&](double v_end, OperatingPoint& q) {
+            const double dt = 2 * ds / std::max(v0 + v_end, 1e-6);
+            pt.set_step_dt(dt);
+            pt.solve_into(q, v0, v_end, dt, *in.grade, gear);
+            return q.fuel_cut ? -q.p[kBrake] - 1e-9 : (q.engine_torque - q.drag) * q.engine_speed;
+        };
+        OperatingPoint q;
+        double f_lo = f(lo, q);
+        if (f_lo >= 0) {  // even the slowest allowed end speed needs power: take it
+            v1 = lo, op = q;
+            return;
+        }
+        double f_hi = f(hi, q);
+        if (f_hi <= 0) {  // coasting would exceed hi: brake to hold it
+            v1 = hi, op = q;
+            return;
+        }
+        int side = 0;
+        double x = hi;
+        for (int it = 0; it < 30; ++it) {
+            x = hi - f_hi * (hi - lo) / (f_hi - f_lo);
+            const double fx = f(x, q);
+            if (std::abs(fx) < 0.5 || hi - lo < 1e-9) break;  // within 0.5 W, as VECTO's search
+            if (fx < 0) {
+                lo = x, f_lo = fx;
+                if (side == -1) f_hi *= 0.5;
+                side = -1;
+            } else {
+                hi = x, f_hi = fx;
+                if (side == 1) f_lo *= 0.5;
+                side = 1;
+            }
+        }
+        v1 = x, op = q;
+    }
+
+    const DistanceCycle& c_;
+    const AccelerationLimits& a_;
+    bool kinematic_;
+    std::size_t row_ = 0, hint_ = 0;
+    bool halt_pending_ = false;
+    int halt_phase_ = 0;
+    std::size_t mode_row_ = kNone;  // the row a coasting/braking action aims at
+    bool mode_coast_ = false;
+    double ds_ = 0;
+};
+
+}  // namespace hes

@@ -1,0 +1,87 @@
+// What both simulation loops (the time-based run_cycle in simulate.cpp, the distance-based one
+// in simulate_distance.cpp) share: the WHTC factor of a phase, a step into its phase's summary
+// and into the step table (both generated from hes/fields.hpp), the merge of phases.
+#pragma once
+
+#include <algorithm>
+#include <cctype>
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <type_traits>
+
+#include "hes/prepared.hpp"
+#include "hes/simulator.hpp"
+#include "hes/units.hpp"
+#include "powertrain/operating_point.hpp"
+
+namespace hes {
+
+namespace {
+
+double whtc_factor(const Engine& e, const Options& o, std::string phase) {
+    // Phase names match whatever their case ("Urban", "urban").
+    std::transform(phase.begin(), phase.end(), phase.begin(), [](unsigned char c) { return std::tolower(c); });
+    const bool by_phase = o.model.whtc == WhtcWeighting::ByPhase;
+    if (by_phase && phase == "urban") return e.whtc_urban;
+    if (by_phase && phase == "rural") return e.whtc_rural;
+    if (by_phase && phase == "motorway") return e.whtc_motorway;
+    return o.whtc_weight_urban * e.whtc_urban + o.whtc_weight_rural * e.whtc_rural + o.whtc_weight_motorway * e.whtc_motorway;
+}
+
+inline void merge_field(int& into, int v, std::true_type /*sum*/) { into += v; }
+inline void merge_field(double& into, double v, std::true_type /*sum*/) { into += v; }
+inline void merge_field(double& into, double v, std::false_type /*max*/) { into = std::max(into, v); }
+using Sum = std::true_type;
+using Max = std::false_type;
+
+// One step into its phase's summary, from HES_SUMMARY_FIELDS.
+void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance_m, double deficit_mps,
+                double fuel_map_kg, double fuel_kg, double co2_kg, bool shifted) {
+    const bool reduced = deficit_mps > kSpeedTolerance;
+    const double e_kwh = op.p_engine * dt * kJouleToKwh;
+    for (int t = 0; t < kEnergyTermCount; ++t) s.energy_kwh[t] += op.p[t] * dt * kJouleToKwh;
+#define HES_ACCUMULATE(name, type, merge, step) merge_field(s.name, step, merge{});
+    HES_SUMMARY_FIELDS(HES_ACCUMULATE)
+#undef HES_ACCUMULATE
+    (void)fuel_map_kg, (void)fuel_kg, (void)co2_kg, (void)shifted, (void)reduced;
+}
+
+void merge(Summary& into, const Summary& s) {
+    for (int t = 0; t < kEnergyTermCount; ++t) into.energy_kwh[t] += s.energy_kwh[t];
+#define HES_MERGE(name, type, merge, step) merge_field(into.name, s.name, merge{});
+    HES_SUMMARY_FIELDS(HES_MERGE)
+#undef HES_MERGE
+}
+
+void check_cycle(const Cycle& c) {
+    if (c.distance_based()) {
+        if (c.distance->rows() < 2) throw InputError("cycle", "needs at least 2 rows");
+        return;
+    }
+    if (c.samples() < 2) throw InputError("cycle", "needs at least 2 samples");
+    if (c.speed_mps.size() != c.samples() || c.grade.size() != c.samples() || c.phase.size() != c.samples())
+        throw InputError("cycle", "columns differ in length");
+}
+
+// One row of the step table, from HES_STEP_COLUMNS_* (hes/fields.hpp): column c of this step
+// is at[c * stride] (the table is column-major).
+inline void record_step(double* at, std::size_t stride, double t1, double dt, double distance_m, double target, double v0, double v1,
+                        double grade, int phase, const OperatingPoint& op, double fuel_map_rate, double fuel_rate,
+                        double co2_rate, double deficit) {
+#define HES_RECORD(id, name, kind, value) at[id * stride] = value;
+    HES_STEP_COLUMNS_HEAD(HES_RECORD)
+    for (int t = 0; t < kEnergyTermCount; ++t) at[(kPowerFirst + t) * stride] = op.p[t] * 1e-3;
+    HES_STEP_COLUMNS_TAIL(HES_RECORD)
+#undef HES_RECORD
+}
+
+inline std::uint64_t bits(double x) {
+    std::uint64_t b;
+    std::memcpy(&b, &x, sizeof b);
+    return b;
+}
+
+}  // namespace
+
+}  // namespace hes

@@ -114,22 +114,27 @@ class MissionComparison:
     def table(self) -> str:
         basis = "3.16 x FC-Map" if self.vecto_version == "3.0.1" else "3.16 x FC-Final (WHTC-corrected)"
         lines = [f"HES missions vs VECTO {self.vecto_version}: {self.job} ({self.vsum}; CO2 basis {basis}, ours the same)", "",
-                 "| run | loading [kg] | VECTO CO2 [g/km] | HES [g/km] | err [%] | VECTO FC-Final [g/km] | HES | err [%] | "
+                 "| .vsum row | run | loading [kg] | VECTO CO2 [g/km] | HES [g/km] | err [%] | VECTO FC-Map [g/km] | HES | err [%] | "
                  "VECTO [km] | HES [km] | diff [%] | VECTO [s] | HES [s] | diff [%] | VECTO [km/h] | HES [km/h] | diff [%] |",
-                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
         def cells(r, metric, digits):
             return f"{r.vecto.get(metric, math.nan):.{digits}f} | {r.ours.get(metric, math.nan):.{digits}f} | {r.difference_percent(metric):+.{max(2, digits)}f}"
 
         for r in self.runs:
-            lines.append(f"| {r.run} | {r.loading_kg:.2f} | {cells(r, 'co2_g_per_km', 2)} | {cells(r, 'fc_final_g_per_km', 2)} | "
+            lines.append(f"| {r.vecto_row} | {r.run} | {r.loading_kg:.2f} | {cells(r, 'co2_g_per_km', 2)} | {cells(r, 'fc_map_g_per_km', 2)} | "
                          f"{cells(r, 'distance_km', 3)} | {cells(r, 'time_s', 1)} | {cells(r, 'speed_kmh', 2)} |")
         lines.append("")
         if self.runs:
             lines.append(f"CO2: mean absolute error {self.mean_absolute_error_percent():.3f} % over {len(self.runs)} runs, "
                          f"max {self.max_absolute_error_percent():.3f} %")
-            lines.append(f"FC-Final: mean absolute error {self.mean_absolute_error_percent('fc_final_g_per_km'):.3f} %, "
-                         f"max {self.max_absolute_error_percent('fc_final_g_per_km'):.3f} %")
+            for metric, label in (("fc_map_g_per_km", "FC-Map"), ("fc_final_g_per_km", "FC-Final"), ("distance_km", "distance"),
+                                  ("time_s", "driving time")):
+                lines.append(f"{label}: mean absolute difference {self.mean_absolute_error_percent(metric):.3f} %, "
+                             f"max {self.max_absolute_error_percent(metric):.3f} %")
+            if self.vecto_version == "3.0.1":
+                lines.append("(3.0.1's FC-Final carries the WHTC factor of the segment's last mission with urban and rural "
+                             "swapped, for every run (notes 4.9); ours the run's own mission weights.)")
         for w in self.warnings():
             lines.append(f"WARNING: {w}")
         for e in self.excluded:
@@ -249,8 +254,6 @@ def compare_missions(job_path, results_dir, declaration_dir=None, *, shift_strat
         if abs(t) > TIME_WARNING_PERCENT:
             c.warnings.append(f"{run.name}: driving time {mine['time_s']:.1f} s differs from VECTO's {vecto['time_s']:.1f} s "
                               f"by {t:+.2f} % (over {TIME_WARNING_PERCENT} %)")
-        if mine["reduced_speed_time_s"] and mine["reduced_speed_time_s"] > 0:
-            c.warnings.append(f"{run.name}: {mine['reduced_speed_time_s']:.1f} s below the driver's target speed")
         compared.append(c)
     matched = {r.name for _, _, r in matches}
     not_in_vecto = [r.name for r in plan.runs if r.name not in matched]

@@ -258,6 +258,25 @@ def test_compare_missions_run_by_run_on_a_synthetic_vsum(tmp_path, capsys):
     assert (tmp_path / "rep" / "summary.csv").exists()
 
 
+def test_compare_missions_runs_vectos_loading_when_none_of_ours_is_it(tmp_path):
+    job = engineering_job(tmp_path / "job")
+    ours = vrun.run_job(job, record_steps=False).summary
+    results = synthetic_results(tmp_path / "results", ours)
+    text = (results / "small job.vsum").read_text().splitlines()
+    cells = text[1].split(",")
+    cells[11] = "4000"  # VECTO's loading of the first run: 4000 kg instead of the job's 10000 kg
+    write(results / "small job.vsum", "\n".join([text[0], ",".join(cells)] + text[2:]) + "\n")
+    c = mission_compare.compare_missions(job, results)
+    first = c.runs[0]
+    assert first.run == "city_a_at_4000kg" and first.loading_kg == 4000
+    assert any("run at VECTO's loading 4000.00 kg" in w for w in first.warnings)
+    mine = c.job_run.summary.set_index("run")
+    assert mine.loading["city_a_at_4000kg", "total_mass_kg"] == 7000 + 7500 + 4000
+    # 6 t less to accelerate: less CO2 per km than the job's own run at 10000 kg.
+    assert first.ours["co2_g_per_km"] < ours.set_index("run").loc["city_a", "co2_g_per_km"]
+    assert c.not_in_vecto == ["city_a"]
+
+
 def test_compare_missions_bad_vsum_is_one_line(tmp_path, capsys):
     job = engineering_job(tmp_path / "job")
     ours = vrun.run_job(job, record_steps=False).summary

@@ -215,7 +215,7 @@ def compare_missions(job_path, results_dir, declaration_dir=None, *, shift_strat
                 v = vehicle["vehicle"]
                 v["max_payload_kg"] = max(v["max_payload_kg"], loading_kg)
                 v["payload_fraction"] = loading_kg / v["max_payload_kg"] if v["max_payload_kg"] > 0 else 0.0
-                extra[key] = replace(ours, name=f"{ours.mission}_{loading_kg:.0f}kg", loading="vecto", loading_kg=loading_kg,
+                extra[key] = replace(ours, name=f"{ours.name}_at_{loading_kg:.0f}kg", loading="vecto", loading_kg=loading_kg,
                                      vehicle=vehicle, notes=ours.notes + [f"run at VECTO's loading {loading_kg:.2f} kg, "
                                                                           f"which none of the job's loadings is"])
             ours = extra[key]

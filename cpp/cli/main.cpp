@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
         app.add_option("--payload-fraction", payload_fraction, "payload as a fraction of the maximum payload (0..1)");
     CLI::Option* passengers_opt = app.add_option("--passengers", passengers, "number of passengers at 65 kg each (0..1000)");
     app.add_option("--model", model, "model preset: paper (the HES paper, default) or vecto (VECTO 3.0.1 parity)");
+    std::string shift_strategy;
+    CLI::Option* shift_opt =
+        app.add_option("--shift-strategy", shift_strategy, "the model option shift_strategy: hes (default) or vecto (VECTO's polygons)");
     app.add_option("--option", model_options, "model option KEY=VALUE over the preset (repeatable), e.g. fuel_map=bilinear");
     std::vector<double> whtc_weights_deprecated;
     app.add_option("--whtc-weights-outside-phases", whtc_weights,
@@ -77,6 +80,7 @@ int main(int argc, char** argv) {
             if (eq == std::string::npos) throw hes::InputError("option", "must be KEY=VALUE, got \"" + kv + "\"");
             overrides.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
         }
+        if (shift_opt->count()) overrides.emplace_back("shift_strategy", shift_strategy);
         hes::set_model(rq.options, model, overrides);
         if (!whtc_weights_deprecated.empty()) {
             std::fputs("hes_cli: warning: --whtc-weights is deprecated, use --whtc-weights-outside-phases (it weights the "

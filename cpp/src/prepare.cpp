@@ -1,6 +1,7 @@
 // Preparing a vehicle once for many runs (triangulations, per-axle rolling resistance, crosswind
 // table, engine inertia, clutch constants), its parameter variants, and simulate_many's thread
 // pool.
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <exception>
@@ -74,7 +75,108 @@ void check_variant(const Variant& x) {
         throw InputError("final_drive_ratio", "must be positive");
 }
 
+// Roots of P(w) = w (t0 + s (w - w0)) = target on [w0, w1], the lowest (or highest) first.
+double power_crossing(double w0, double t0, double w1, double t1, double target, bool highest, bool& found) {
+    const double s = (t1 - t0) / (w1 - w0);
+    const double a = s, b = t0 - s * w0, c = -target;
+    double r[2];
+    int n = 0;
+    if (std::abs(a) < 1e-12) {
+        if (b != 0) r[n++] = -c / b;
+    } else {
+        const double d = b * b - 4 * a * c;
+        if (d >= 0) {
+            const double q = std::sqrt(d);
+            r[n++] = (-b - q) / (2 * a), r[n++] = (-b + q) / (2 * a);
+            if (r[0] > r[1]) std::swap(r[0], r[1]);
+        }
+    }
+    found = false;
+    double best = 0;
+    for (int i = 0; i < n; ++i) {
+        const double x = r[i];
+        if (x < w0 - 1e-9 || x > w1 + 1e-9) continue;
+        if (!found || (highest ? x > best : x < best)) best = x, found = true;
+    }
+    return std::min(std::max(best, w0), w1);
+}
+
+// The speed at which the torque integral from the curve's first point reaches `area` (exact on
+// sloped segments, where 3.0.1's own formula drops a term: notes 5.2).
+double speed_at_area(const std::vector<double>& w, const std::vector<double>& t, double area) {
+    double acc = 0;
+    for (std::size_t i = 0; i + 1 < w.size(); ++i) {
+        const double dw = w[i + 1] - w[i], seg = 0.5 * (t[i] + t[i + 1]) * dw;
+        if (acc + seg >= area) {
+            const double need = area - acc, s = (t[i + 1] - t[i]) / dw;
+            // need = t_i x + s x^2 / 2 for x = n - w_i in [0, dw].
+            const double x = std::abs(s) < 1e-12 ? need / t[i] : (-t[i] + std::sqrt(t[i] * t[i] + 2 * s * need)) / s;
+            return w[i] + std::min(std::max(x, 0.0), dw);
+        }
+        acc += seg;
+    }
+    return w.back();
+}
+
+double area_between(const Curve1D& fl, double a, double b) {
+    const auto& w = fl.x();
+    const auto& t = fl.y();
+    double sum = 0;
+    for (std::size_t i = 0; i + 1 < w.size(); ++i) {
+        const double lo = std::max(a, w[i]), hi = std::min(b, w[i + 1]);
+        if (hi > lo) sum += 0.5 * (fl(lo) + fl(hi)) * (hi - lo);
+    }
+    return sum;
+}
+
 }  // namespace
+
+double ShiftLine::speed_at(double t) const {
+    const std::size_t n = torque_nm.size();
+    std::size_t i = 0;
+    while (i + 2 < n && t > torque_nm[i + 1]) ++i;
+    const double t0 = torque_nm[i], t1 = torque_nm[i + 1];
+    return speed[i] + (t - t0) / (t1 - t0) * (speed[i + 1] - speed[i]);
+}
+
+PolygonCorners polygon_corners(const Curve1D& fl, double idle) {
+    const auto& w = fl.x();
+    const auto& t = fl.y();
+    PolygonCorners c;
+    for (std::size_t i = 0; i < w.size(); ++i) c.t_max = std::max(c.t_max, t[i]), c.p_max = std::max(c.p_max, t[i] * w[i]);
+    for (std::size_t i = 0; i + 1 < w.size(); ++i) {  // interior maxima of w T(w)
+        const double s = (t[i + 1] - t[i]) / (w[i + 1] - w[i]);
+        if (s < 0) {
+            const double x = (s * w[i] - t[i]) / (2 * s);
+            if (x > w[i] && x < w[i + 1]) c.p_max = std::max(c.p_max, x * (t[i] + s * (x - w[i])));
+        }
+    }
+    bool found = false;
+    c.n_lo = w.front();
+    if (t[0] * w[0] < 0.55 * c.p_max) {
+        for (std::size_t i = 0; i + 1 < w.size() && !found; ++i)
+            c.n_lo = power_crossing(w[i], t[i], w[i + 1], t[i + 1], 0.55 * c.p_max, false, found);
+    }
+    found = false;
+    c.n_95h = w.back();
+    if (t.back() * w.back() < 0.95 * c.p_max) {
+        for (std::size_t i = w.size() - 1; i > 0 && !found; --i)
+            c.n_95h = power_crossing(w[i - 1], t[i - 1], w[i], t[i], 0.95 * c.p_max, true, found);
+    }
+    c.n_pref = speed_at_area(w, t, 0.51 * area_between(fl, idle, c.n_95h));
+    return c;
+}
+
+ShiftPolygon computed_polygon(const Curve1D& fl, double idle) {
+    const PolygonCorners c = polygon_corners(fl, idle);
+    ShiftPolygon p;
+    p.idle = idle, p.top = c.n_95h;
+    p.down.torque_nm = {0.0, c.t_max * idle / (c.n_pref + c.n_lo - idle), c.t_max};
+    p.down.speed = {idle, idle, 0.5 * (c.n_pref + c.n_lo)};
+    p.up.torque_nm = {0.0, c.t_max * (c.n_pref - idle) / (c.n_95h - idle), c.t_max};
+    p.up.speed = {c.n_pref, c.n_pref, c.n_95h};
+    return p;
+}
 
 std::shared_ptr<const PreparedVehicle> prepare(const Vehicle& vehicle, const Options& options) {
     if (vehicle.gearbox.gears.empty()) throw InputError("gearbox.gears", "empty");
@@ -118,6 +220,27 @@ std::shared_ptr<const PreparedVehicle> prepare(const Vehicle& vehicle, const Opt
             for (std::size_t i = m.row_begin(row); i < m.row_begin(row) + m.row_size(row); ++i)
                 t.push_back(m.x()[i]), n.push_back(m.row_s(row) * kRadpsToRpm), f.push_back(m.z()[i]);
         ep.fuel_tri = std::make_shared<const TriangulatedMap>(t, n, f, "engine.fuel_map");
+    }
+    // VECTO's shift polygons (notes 5.2): the given ones, else computed from the full-load curve
+    // (HES gears carry no full-load curve of their own, so every gear has the engine's). Built for
+    // every prepared vehicle (a few vectors) so that any run may use VECTO's strategy.
+    {
+        const ShiftPolygon computed = computed_polygon(e.full_load_torque, e.idle_speed);
+        for (std::size_t i = 0; i < v->gearbox.gears.size(); ++i) {
+            const GivenShiftPolygon* given = i < v->gearbox.polygons.size() && !v->gearbox.polygons[i].torque_nm.empty()
+                                                 ? &v->gearbox.polygons[i] : nullptr;
+            if (!given) {
+                p->shift_polygons.push_back(computed);
+                continue;
+            }
+            ShiftPolygon g;
+            g.idle = e.idle_speed;
+            g.down.torque_nm = g.up.torque_nm = given->torque_nm;
+            g.down.speed = given->downshift_speed;
+            g.up.speed = given->upshift_speed;
+            g.top = *std::max_element(given->upshift_speed.begin(), given->upshift_speed.end());
+            p->shift_polygons.push_back(std::move(g));
+        }
     }
     return p;
 }

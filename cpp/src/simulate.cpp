@@ -11,6 +11,7 @@
 
 #include "control/driver.hpp"
 #include "control/shift_strategy.hpp"
+#include "control/vecto_shift.hpp"
 #include "hes/error.hpp"
 #include "hes/prepared.hpp"
 #include "hes/simulator.hpp"
@@ -181,6 +182,9 @@ Result simulate(const PreparedVehicle& pv, const Cycle& cycle, bool record_steps
     TraceFollower driver(cycle);
     if (pv.options.model.impose_gears && !cycle.gear.empty()) {
         ImposedGears shift(pv, cycle);
+        run_cycle(pv, cycle, shift, driver, record_steps, res);
+    } else if (pv.options.model.shift_strategy == ShiftStrategyModel::Vecto) {
+        VectoShiftStrategy shift(pv);
         run_cycle(pv, cycle, shift, driver, record_steps, res);
     } else {
         HesShiftRules shift(pv);

@@ -260,9 +260,34 @@ void default_shift_thresholds(Gearbox& g, const Engine& e) {
     }
 }
 
+// A gear's given shift polygon: rising torques (at least two), a downshift speed below the upshift
+// speed at each, all inside the engine's speed range.
+GivenShiftPolygon parse_shift_polygon(const json& j, const std::string& p, const Engine& e) {
+    if (!j.is_object()) throw InputError(p, "must be an object");
+    check_keys(j, p, {"engine_torque_nm", "downshift_rpm", "upshift_rpm"});
+    GivenShiftPolygon g;
+    g.torque_nm = numbers(j, p, "engine_torque_nm");
+    g.downshift_speed = numbers(j, p, "downshift_rpm", kRpmToRadps);
+    g.upshift_speed = numbers(j, p, "upshift_rpm", kRpmToRadps);
+    const std::size_t n = g.torque_nm.size();
+    if (n < 2) throw InputError(join(p, "engine_torque_nm"), "needs at least 2 points");
+    if (g.downshift_speed.size() != n || g.upshift_speed.size() != n)
+        throw InputError(p, "engine_torque_nm, downshift_rpm and upshift_rpm differ in length");
+    for (std::size_t i = 0; i < n; ++i) {
+        if (i > 0 && !(g.torque_nm[i] > g.torque_nm[i - 1]))
+            throw InputError(join(p, "engine_torque_nm"), "must rise strictly, item " + std::to_string(i));
+        if (!(g.downshift_speed[i] > 0) || !(g.downshift_speed[i] < g.upshift_speed[i]))
+            throw InputError(join(p, "downshift_rpm"), "must be positive and below upshift_rpm, item " + std::to_string(i));
+        if (g.upshift_speed[i] > 1.5 * e.max_speed)
+            throw InputError(join(p, "upshift_rpm"), "lies far above the engine's last full-load speed, item " + std::to_string(i));
+    }
+    return g;
+}
+
 Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
     check_keys(j, path, {"gears", "torque_reserve", "skip_gear_torque_reserve", "shift_delay_s", "start_gear",
-                         "start_torque_reserve", "skip_gears", "model_name"});
+                         "start_torque_reserve", "skip_gears", "model_name", "type", "traction_interruption_s",
+                         "early_upshift"});
     Gearbox g;
     const std::string gp = join(path, "gears");
     if (!j.contains("gears")) throw InputError(gp, "missing");
@@ -276,7 +301,7 @@ Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
         const json& gj = gears[i];
         if (!gj.is_object()) throw InputError(p, "must be an object");
         check_keys(gj, p, {"ratio", "efficiency", "loss_map", "upshift_threshold", "downshift_threshold", "torque_reserve",
-                           "skip_gear_torque_reserve", "shift_delay_s"});
+                           "skip_gear_torque_reserve", "shift_delay_s", "shift_polygon"});
         const double ratio = positive(gj, p, "ratio");
         if (i > 0 && !(ratio < g.gears.back().ratio()))
             throw InputError(join(p, "ratio"), "gear ratios must decrease from gear 1 upwards");
@@ -295,8 +320,23 @@ Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
         if (s.upshift_threshold >= 0 && s.downshift_threshold >= 0 && s.downshift_threshold >= s.upshift_threshold)
             throw InputError(join(p, "downshift_threshold"), "must be below upshift_threshold");
         g.shift.push_back(s);
+        g.polygons.push_back(gj.contains("shift_polygon") ? parse_shift_polygon(gj.at("shift_polygon"), join(p, "shift_polygon"), e)
+                                                          : GivenShiftPolygon{});
     }
     default_shift_thresholds(g, e);
+    if (j.contains("type")) {
+        const std::string type = text(j, path, "type");
+        if (type == "amt") g.type = GearboxType::Amt;
+        else if (type == "mt") g.type = GearboxType::Mt;
+        else throw InputError(join(path, "type"), "must be amt or mt, got \"" + type + "\"");
+    }
+    g.traction_interruption_s = number_or(j, path, "traction_interruption_s", g.type == GearboxType::Mt ? 2.0 : 1.0);
+    check_range(g.traction_interruption_s, join(path, "traction_interruption_s"), 0.0, 5.0);
+    g.early_upshift = g.type == GearboxType::Amt;
+    if (j.contains("early_upshift")) {
+        if (!j.at("early_upshift").is_boolean()) throw InputError(join(path, "early_upshift"), "must be true or false");
+        g.early_upshift = j.at("early_upshift").get<bool>();
+    }
     g.torque_reserve = number_or(j, path, "torque_reserve", 0.2);
     check_range(g.torque_reserve, join(path, "torque_reserve"), 0.0, 0.9);
     g.skip_gear_torque_reserve = number_or(j, path, "skip_gear_torque_reserve", 0.35);

@@ -207,7 +207,8 @@ def _result(output) -> Result:
 def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float | None = None,
              passengers: int | None = None, record_steps: bool = True,
              whtc_weights_outside_phases: tuple[float, float, float] | None = None, model: str = "paper",
-             model_options: Mapping[str, Any] | None = None, whtc_weights: tuple | None = None) -> Result:
+             model_options: Mapping[str, Any] | None = None, whtc_weights: tuple | None = None,
+             shift_strategy: str | None = None) -> Result:
     """Simulates `vehicle` over `cycle` (defaults: the embedded truck and demonstration cycle).
 
     payload_fraction and passengers override the vehicle file's loading; whtc_weights_outside_phases
@@ -216,6 +217,8 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     is its deprecated old name.
     model is "paper" (the HES paper, default) or "vecto" (VECTO 3.0.1 parity); model_options
     override single options, e.g. {"fuel_map": "bilinear"} (docs/model.md lists them).
+    shift_strategy ("hes": the HES shift rules, default; "vecto": VECTO's polygons with traction
+    interruption) is the model option of that name, over model_options.
     Bad input raises hes.InputError naming the field.
     """
     _check_loading(payload_fraction, passengers)
@@ -228,6 +231,7 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     if len(weights) != 3:
         _core.raise_input_error("whtc_weights_outside_phases", "needs three weights: urban, rural, motorway")
     overrides = [(str(k), str(v).lower() if isinstance(v, bool) else str(v)) for k, v in (model_options or {}).items()]
+    overrides += _shift_override(shift_strategy)
     output = _core.run_loaded(v, c, [v_record, c_record], None if payload_fraction is None else float(payload_fraction),
                               None if passengers is None else float(passengers), bool(record_steps),
                               tuple(float(w) for w in weights), str(model), overrides)
@@ -248,6 +252,14 @@ def _overrides(model_options) -> list[tuple[str, str]]:
     return [(str(k), str(v).lower() if isinstance(v, bool) else str(v)) for k, v in (model_options or {}).items()]
 
 
+def _shift_override(shift_strategy) -> list[tuple[str, str]]:
+    if shift_strategy is None:
+        return []
+    if not isinstance(shift_strategy, str):
+        _core.raise_input_error("shift_strategy", f"must be hes or vecto, got {type(shift_strategy).__name__}")
+    return [("shift_strategy", shift_strategy)]
+
+
 def _weights(whtc_weights) -> tuple[float, float, float]:
     weights = tuple(whtc_weights) if whtc_weights is not None else (1 / 3, 1 / 3, 1 / 3)
     if len(weights) != 3:
@@ -264,9 +276,11 @@ class PreparedVehicle:
     vehicle file.
     """
 
-    def __init__(self, prepared, vehicle_record):
+    def __init__(self, prepared, vehicle_record, remake=None):
         self._prepared = prepared
         self._vehicle_record = vehicle_record
+        self._remake = remake  # overrides -> the same vehicle prepared with them added
+        self._by_shift_strategy = {}
 
     @property
     def vehicle(self) -> _core.Vehicle:
@@ -277,13 +291,25 @@ class PreparedVehicle:
         return dict(self._prepared.options)
 
     def simulate(self, cycle: Any = None, *, payload_fraction: float | None = None, passengers: int | None = None,
-                 record_steps: bool = True, **variant) -> Result:
-        """One run over `cycle` (default: the demonstration cycle), with an optional variant."""
+                 record_steps: bool = True, shift_strategy: str | None = None, **variant) -> Result:
+        """One run over `cycle` (default: the demonstration cycle), with an optional variant.
+        shift_strategy ("hes" or "vecto") overrides the prepared model option of that name."""
         _check_loading(payload_fraction, passengers)
+        prepared = self._with_shift_strategy(shift_strategy)
         c, c_record = load_cycle(cycle)
         variant = dict(variant, payload_fraction=None if payload_fraction is None else float(payload_fraction),
                        passengers=None if passengers is None else float(passengers))  # numpy numbers too
-        return _result(self._prepared.run(c, c_record, variant, bool(record_steps)))
+        return _result(prepared.run(c, c_record, variant, bool(record_steps)))
+
+    def _with_shift_strategy(self, shift_strategy):
+        override = _shift_override(shift_strategy)
+        if not override or self.model_options.get("shift_strategy") == shift_strategy or self._remake is None:
+            if override and self._remake is None and self.model_options.get("shift_strategy") != shift_strategy:
+                _core.raise_input_error("shift_strategy", "this prepared vehicle cannot be re-prepared; use hes.prepare(model_options=...)")
+            return self._prepared
+        if shift_strategy not in self._by_shift_strategy:  # prepared once per strategy (validates the name)
+            self._by_shift_strategy[shift_strategy] = self._remake(override)
+        return self._by_shift_strategy[shift_strategy]
 
     def simulate_many(self, cycles_or_cycle: Any = None, variants: list[Mapping[str, Any]] | None = None, *,
                       threads: int = 0, record_steps: bool = False) -> list[dict]:
@@ -317,5 +343,6 @@ def prepare(vehicle: Any = None, *, model: str = "paper", model_options: Mapping
         warnings.warn("hes.prepare(whtc_weights=...) is deprecated: use whtc_weights_outside_phases", DeprecationWarning, 2)
         whtc_weights_outside_phases = whtc_weights if whtc_weights_outside_phases is None else whtc_weights_outside_phases
     v, v_record = load_vehicle(vehicle)
-    return PreparedVehicle(_core.prepare(v, v_record, _weights(whtc_weights_outside_phases), str(model), _overrides(model_options)),
-                           v_record)
+    weights, overrides = _weights(whtc_weights_outside_phases), _overrides(model_options)
+    return PreparedVehicle(_core.prepare(v, v_record, weights, str(model), overrides), v_record,
+                           lambda extra: _core.prepare(v, v_record, weights, str(model), overrides + extra))

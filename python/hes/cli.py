@@ -26,6 +26,8 @@ def _parser() -> argparse.ArgumentParser:
     # A float, so that 2.5 or 1e9 reach the C++ check (hes::check_loading) and get hes_cli's message.
     run.add_argument("--passengers", type=float, default=None, help="number of passengers at 65 kg each (0..1000)")
     run.add_argument("--model", default="paper", help="model preset: paper (default) or vecto (VECTO 3.0.1 parity)")
+    run.add_argument("--shift-strategy", default=None, metavar="NAME",
+                     help="the model option shift_strategy: hes (the HES rules, default) or vecto (VECTO's polygons)")
     run.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                      help="model option over the preset (repeatable), e.g. fuel_map=bilinear")
     run.add_argument("--whtc-weights-outside-phases", nargs=3, type=float, default=[], metavar=("URBAN", "RURAL", "MOTORWAY"),
@@ -51,6 +53,8 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
+    cmp_.add_argument("--shift-strategy", choices=("hes", "vecto", "both"), default="hes",
+                      help="configuration 2's own shifting: the HES rules (default), VECTO's strategy, or both")
     cmp_.add_argument("--allow-outside-refs", action="store_true",
                       help="follow file references that lead outside the job's folder and the declaration folder")
     for module in _command_modules().values():
@@ -83,6 +87,7 @@ def _vecto(args) -> int:
             if args.out:
                 vecto.files.check_out_dir(args.out)
             comparison = vecto.compare.compare(args.job, args.results, args.declaration,
+                                               vecto.compare.CONFIGURATIONS_BY_SHIFT_STRATEGY[args.shift_strategy],
                                                allow_outside_refs=args.allow_outside_refs)
             sys.stdout.write(comparison.table())
             if args.out:
@@ -104,6 +109,8 @@ def _run(args) -> int:
         if not eq:
             _core.raise_input_error("option", f'must be KEY=VALUE, got "{kv}"')
         overrides.append((key, value))
+    if args.shift_strategy is not None:  # the model option of that name, over any --option
+        overrides.append(("shift_strategy", args.shift_strategy))
     whtc = list(args.whtc_weights_outside_phases)
     if args.whtc_weights_deprecated is not None:
         sys.stderr.write("hes: warning: --whtc-weights is deprecated, use --whtc-weights-outside-phases (it weights the "

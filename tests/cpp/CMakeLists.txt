@@ -10,7 +10,8 @@ add_executable(hes_tests
   test_model_options.cpp
   test_triangulation.cpp
   test_prepared.cpp
-  test_robustness.cpp)
+  test_robustness.cpp
+  test_vecto_shift.cpp)
 target_link_libraries(hes_tests PRIVATE hes::core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_compile_definitions(hes_tests PRIVATE
   HES_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HES_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")

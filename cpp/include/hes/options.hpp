@@ -19,6 +19,7 @@ enum class Co2Basis { Paper, Vecto301, Vecto22 };            // 3.146/2.772 x co
 enum class StepScheme { MeanSpeed, VectoEndOfStep };         // powers at the step-mean speed | driveline at the end speed
 enum class ClutchModel { Paper, Vecto };                     // slip at idle with a loss | VECTO's slip speed, power conserved
 enum class WhtcWeighting { ByPhase, Weights };               // phase factor where named | the weights for every step
+enum class ShiftStrategyModel { Hes, Vecto };                // the HES shift rules | VECTO's polygons with traction interruption
 #define HES_CHOICE_NAMES(X)                                                                                   \
     X(RollingResistanceModel, {"paper", RollingResistanceModel::Paper}, {"vecto_axles", RollingResistanceModel::VectoAxles}) \
     X(AirDragModel, {"paper", AirDragModel::Paper}, {"vecto", AirDragModel::Vecto})                          \
@@ -27,7 +28,8 @@ enum class WhtcWeighting { ByPhase, Weights };               // phase factor whe
     X(Co2Basis, {"paper", Co2Basis::Paper}, {"vecto_3.0.1", Co2Basis::Vecto301}, {"vecto_2.2", Co2Basis::Vecto22}) \
     X(StepScheme, {"mean_speed", StepScheme::MeanSpeed}, {"vecto_end_of_step", StepScheme::VectoEndOfStep})  \
     X(ClutchModel, {"paper", ClutchModel::Paper}, {"vecto", ClutchModel::Vecto})                             \
-    X(WhtcWeighting, {"by_phase", WhtcWeighting::ByPhase}, {"weights", WhtcWeighting::Weights})
+    X(WhtcWeighting, {"by_phase", WhtcWeighting::ByPhase}, {"weights", WhtcWeighting::Weights})              \
+    X(ShiftStrategyModel, {"hes", ShiftStrategyModel::Hes}, {"vecto", ShiftStrategyModel::Vecto})
 
 // Model options: member (= key), type, the paper's HES value (default), the VECTO 3.0.1 preset's
 // value (vecto-model-notes; docs/model.md lists what each changes). Every run records its choices.
@@ -42,6 +44,7 @@ enum class WhtcWeighting { ByPhase, Weights };               // phase factor whe
     X(clutch, ClutchModel, ClutchModel::Paper, ClutchModel::Vecto)                                       \
     X(whtc, WhtcWeighting, WhtcWeighting::ByPhase, WhtcWeighting::Weights)                               \
     X(impose_gears, bool, true, true)                 /* use the cycle's gear column when it has one */  \
+    X(shift_strategy, ShiftStrategyModel, ShiftStrategyModel::Hes, ShiftStrategyModel::Hes) /* preset kept: docs/vecto.md */ \
     X(gearbox_inertia_kgm2, double, 0.0, 0.0)         /* at the gearbox input; VECTO declaration: 0 */
 
 struct ModelOptions {

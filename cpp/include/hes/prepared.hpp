@@ -56,6 +56,29 @@ struct EngineParams {
     double aux_power_w = 0;
 };
 
+// A shift line of VECTO's shift strategy as engine speed over gearbox-input torque: piecewise
+// linear through rising torques, extended along its end segments.
+struct ShiftLine {
+    std::vector<double> torque_nm, speed;  // speed in rad/s
+    double speed_at(double t) const;
+};
+
+// One gear's shift polygon (notes 5.2): below the down line (left of it, or below `idle`) shift
+// down; above the up line (right of it, or above `top`) shift up.
+struct ShiftPolygon {
+    ShiftLine down, up;
+    double idle = 0, top = 0;
+    bool below_down(double w, double t) const { return w < idle || w < down.speed_at(t); }
+    bool above_up(double w, double t) const { return w > top || w > up.speed_at(t); }
+};
+
+// The corner speeds VECTO's polygons are built from (notes 5.2), all rad/s.
+struct PolygonCorners {
+    double t_max = 0, p_max = 0, n_lo = 0, n_pref = 0, n_95h = 0;
+};
+PolygonCorners polygon_corners(const Curve1D& full_load, double idle_speed);
+ShiftPolygon computed_polygon(const Curve1D& full_load, double idle_speed);
+
 struct PreparedVehicle {
     std::shared_ptr<const Vehicle> vehicle;  // the parameters as loaded (loading applied)
     Options options;
@@ -68,6 +91,7 @@ struct PreparedVehicle {
     std::vector<Stage> gears;  // gear 1 at index 0
     ClutchParams clutch;
     EngineParams engine;
+    std::vector<ShiftPolygon> shift_polygons;  // per gear (gear 1 at index 0), VECTO's shift strategy
 };
 
 // Parameter variants a batch can run over one prepared vehicle; each equals the same change made

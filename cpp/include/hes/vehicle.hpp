@@ -89,9 +89,23 @@ struct Engine {
     double co2_per_fuel = 0;   // kg CO2 per kg fuel (carbon balance)
 };
 
+// How the gearbox shifts, for VECTO's shift strategy: a manual box (the driver declutches) or an
+// automated manual box (AMT). Both interrupt traction while shifting (MT 2 s, AMT 1 s by default).
+enum class GearboxType { Amt, Mt };
+
+// A given shift polygon (VECTO's .vgbs) of one gear: rising engine torques at the gearbox input
+// with the down- and upshift engine speeds at each (rad/s). Empty: computed from the full-load curve.
+struct GivenShiftPolygon {
+    std::vector<double> torque_nm, downshift_speed, upshift_speed;
+};
+
 struct Gearbox {
     std::vector<GearStage> gears;                 // gear 1 at index 0
     std::vector<GearShiftParameters> shift;       // per gear, same indexing
+    std::vector<GivenShiftPolygon> polygons;      // per gear, same indexing (VECTO's shift strategy only)
+    GearboxType type = GearboxType::Amt;
+    double traction_interruption_s = 1.0;         // no traction while shifting (VECTO's shift strategy only)
+    bool early_upshift = true;                    // VECTO's early upshift (default: AMT only)
     double torque_reserve = 0.2;                  // fraction of full load kept free after an upshift
     double skip_gear_torque_reserve = 0.35;       // larger reserve for a +2 upshift
     double shift_delay_s = 2.0;

@@ -7,15 +7,70 @@
 //   double target(const StepInput&) const;          // the wished end speed (m/s)
 //   template <class Shift> OperatingPoint reduce_speed(Powertrain&, Shift&, const StepInput&,
 //                                                      int preferred_gear, double& v1);
+//
+// The full-load fallback (any driver may call it): first the gear, then the speed in it.
+//   carrying_gear()        the gear that can carry the step's demand over the next seconds;
+//   reduce_speed_in_gear() the highest end speed that gear delivers this step.
+// Choosing the gear by the highest end speed reachable in one step instead made a climb near full
+// load hunt between two gears: a downshift's engine speed rise costs a quarter of the lower gear's
+// power as engine-inertia power within that one step, so the lower gear lost every comparison it
+// would have won a step later (docs/model.md, "Full-load fallback").
 #pragma once
+
+#include <algorithm>
 
 #include "../powertrain/step.hpp"
 #include "step_input.hpp"
 
 namespace hes {
 
-// Follows the cycle's speed trace; when no gear can deliver the step, the highest end speed some
-// gear can (bisection), or rest.
+// The gear for a step the engine cannot deliver: the highest gear, from `current` down, whose
+// engine carries the demand of holding the present speed (or of the wished lower one) with its
+// own inertia left out (the speed change a shift brings is a one-step transient, not what the
+// gear can sustain); if none does, the gear with the most engine power to spare there. Judged
+// at the present speed, not at the unreachable wished one, where the lower gears would over-speed.
+// Gears that over-speed the engine or open the clutch are not candidates. Returns 0 when no gear
+// turns at all.
+inline int carrying_gear(Powertrain& pt, const StepInput& in, double v1, int current, OperatingPoint& q) {
+    constexpr double kCrawlMps = 0.5;  // below it (drive-off) the wished speed is the one to judge at
+    const int n = pt.gears();
+    const double w_max = pt.prepared().vehicle->engine.max_speed;
+    const double v_eval = in.v0 < kCrawlMps ? v1 : std::min(v1, in.v0);
+    int best = 0;
+    double best_margin = 0;
+    if (current < 1 || current > n) current = n;
+    for (int g = n; g >= 1; --g) {
+        pt.solve_into(q, in.v0, v_eval, in.dt, *in.grade, g);
+        if (q.clutch == kClutchOpen || q.engine_speed > w_max * (1 + 1e-12)) continue;
+        const double margin = q.full_load * q.engine_speed - (q.p_engine - q.p[kEngineInertia]);
+        if (margin >= 0 && g <= current) return g;
+        if (best == 0 || margin > best_margin) best = g, best_margin = margin;
+    }
+    return best;
+}
+
+// The highest end speed in [0, v1] that `gear` delivers this step (engine inertia as it will be),
+// by bisection; false (v1 and op untouched) when not even the lowest does.
+inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op) {
+    constexpr int kSpeedSearchIterations = 40;
+    OperatingPoint q;
+    double lo = 0, hi = v1;
+    pt.solve_into(q, in.v0, lo, in.dt, *in.grade, gear);
+    if (!q.feasible) return false;
+    OperatingPoint at_lo = q;
+    for (int it = 0; it < kSpeedSearchIterations; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        pt.solve_into(q, in.v0, mid, in.dt, *in.grade, gear);
+        if (q.feasible) lo = mid, at_lo = q;
+        else hi = mid;
+    }
+    v1 = lo;
+    op = at_lo;
+    return true;
+}
+
+// Follows the cycle's speed trace; when no gear can deliver the step: the carrying gear, then the
+// highest end speed in it; failing that, the highest end speed any gear reaches, or rest.
 class TraceFollower {
 public:
     explicit TraceFollower(const Cycle& c) : c_(c) {}
@@ -24,11 +79,13 @@ public:
 
     template <class Shift>
     OperatingPoint reduce_speed(Powertrain& pt, Shift& shift, const StepInput& in, int preferred_gear, double& v1) {
+        OperatingPoint q;
+        const int g = carrying_gear(pt, in, v1, preferred_gear, q);
+        if (g != 0 && reduce_speed_in_gear(pt, in, g, v1, q)) return q;
         constexpr int kSpeedSearchIterations = 40;
         const double v0 = in.v0, dt = in.dt;
         const Slope& grade = *in.grade;
         double lo = 0, hi = v1;
-        OperatingPoint q;
         int g_lo = shift.feasible_gear(pt, v0, lo, dt, grade, preferred_gear, q);
         OperatingPoint at_lo = q;
         for (int it = 0; it < kSpeedSearchIterations && g_lo != 0; ++it) {

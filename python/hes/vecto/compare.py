@@ -21,11 +21,19 @@ from . import files
 from .importer import load_job
 
 # name -> (model preset, model options): (1) the paper's HES; (2) VECTO-compatible options with
-# our shift strategy; (3) the same with VECTO's gear sequence imposed.
+# our own shifting, with the HES shift rules or VECTO's shift strategy (polygons and traction
+# interruption); (3) the same with VECTO's gear sequence imposed.
 CONFIGURATIONS = {
     "hes_paper": ("paper", {"impose_gears": False}),
     "vecto_own_shifts": ("vecto", {"impose_gears": False}),
+    "vecto_vecto_shifts": ("vecto", {"impose_gears": False, "shift_strategy": "vecto"}),
     "vecto_gears": ("vecto", {"impose_gears": True}),
+}
+# `hes vecto compare --shift-strategy`: which shift strategy configuration 2 runs with.
+CONFIGURATIONS_BY_SHIFT_STRATEGY = {
+    "hes": ["hes_paper", "vecto_own_shifts", "vecto_gears"],
+    "vecto": ["hes_paper", "vecto_vecto_shifts", "vecto_gears"],
+    "both": ["hes_paper", "vecto_own_shifts", "vecto_vecto_shifts", "vecto_gears"],
 }
 # VECTO .vsum energy column -> our energy terms summed (3.0.1 signs: losses positive).
 ENERGY_TERMS = {

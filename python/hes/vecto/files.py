@@ -330,6 +330,14 @@ def read_vtlm(path) -> dict:
             "torque_loss_nm": table.complete("2", 2)}
 
 
+def read_vgbs(path) -> dict:
+    """A gear's shift polygon (.vgbs): engine torque [Nm], downshift and upshift speed [rpm], by
+    position; the native vehicle file checks the values (gearbox.gears[i].shift_polygon)."""
+    table = _table(path, 2, 3)
+    return {"engine_torque_nm": table.complete("engine torque", 0), "downshift_rpm": table.complete("downshift rpm", 1),
+            "upshift_rpm": table.complete("upshift rpm", 2)}
+
+
 def read_vrlm(path) -> dict:
     table = _table(path, 2, 2)
     return {"speed_rpm": table.complete("Retarder Speed", 0), "loss_torque_nm": table.complete("Loss Torque", 1)}
@@ -471,6 +479,7 @@ class VectoJob:
     gear_ratios: List[float]
     gear_loss_maps: List[dict]
     gear_full_loads: List[Optional[dict]]
+    gear_shift_polygons: List[Optional[dict]]  # .vgbs per gear, None where not given
     axle_ratio: float
     axle_loss_map: dict
     retarder: Optional[dict]
@@ -566,7 +575,7 @@ def read_job(path, *, allow_outside_refs: bool = False, declaration_dir=None) ->
     gears = json_value(gearbox, "Gears", gbx, "Body", "list")
     if len(gears) < 2:
         fail(f"{file_name(gbx)}: Body.Gears", "needs the axle (entry 0) and at least one gear")
-    ratios, loss_maps, full_loads = [], [], []
+    ratios, loss_maps, full_loads, polygons = [], [], [], []
     for i, gear in enumerate(gears):  # entry 0 is the axle (notes 1.7)
         where = f"Body.Gears[{i}]"
         if not isinstance(gear, dict):
@@ -589,11 +598,17 @@ def read_job(path, *, allow_outside_refs: bool = False, declaration_dir=None) ->
             full_loads.append(read_vfld(files[f"gear {i} full load"]))
         elif i > 0:
             full_loads.append(None)
+        polygon = gear.get("ShiftPolygon")
+        if i > 0 and isinstance(polygon, str) and polygon.strip() not in ("", "-") and not is_no_file(polygon):
+            files[f"gear {i} shift polygon"] = resolve(polygon, gbx, f"{where}.ShiftPolygon", roots)
+            polygons.append(read_vgbs(files[f"gear {i} shift polygon"]))
+        elif i > 0:
+            polygons.append(None)
         ratios.append(ratio)
         loss_maps.append(loss_map)
 
     retarder = _retarder(vehicle, files["vehicle"], files, roots)
     return VectoJob(path=path, job=job, vehicle=vehicle, engine=engine, gearbox=gearbox,
                     full_load=parts["full load"], fuel_map=parts["fuel map"], gear_ratios=ratios[1:],
-                    gear_loss_maps=loss_maps[1:], gear_full_loads=full_loads, axle_ratio=ratios[0],
+                    gear_loss_maps=loss_maps[1:], gear_full_loads=full_loads, gear_shift_polygons=polygons, axle_ratio=ratios[0],
                     axle_loss_map=loss_maps[0], retarder=retarder, files=files)

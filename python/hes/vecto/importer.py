@@ -172,10 +172,10 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
                                         "motorway": float(eng["WHTC-Motorway"])},
                 },
                 "gearbox": {
-                    "gears": [{"ratio": float(r), **_loss_map(m, f"gear {i + 1} loss map", notes)}
-                              for i, (r, m) in enumerate(zip(job.gear_ratios, job.gear_loss_maps))],
+                    "gears": _gears(job, notes),
                     "torque_reserve": 0.2,
                     "shift_delay_s": 2.0,
+                    **_shift_strategy_fields(job),
                 },
                 "final_drive": {"ratio": float(job.axle_ratio), **_loss_map(job.axle_loss_map, "axle loss map", notes)},
                 "retarder": _retarder(job.retarder),
@@ -189,6 +189,38 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
             runs.append(ImportedRun(mission.name, loading, payload, vehicle, tuple(tables.whtc_weights(mission)),
                                     mission.cycle_path, segment.hdv_class, sources))
     return runs
+
+
+def _shift_strategy_fields(job) -> dict:
+    """What VECTO's shift strategy needs from the .vgbx (notes 5.1): the box type; in declaration
+    mode its fixed traction interruption (MT 2 s, AMT 1 s) and early upshift (AMT only), in
+    engineering mode the file's TracInt and EaryShiftUp; per gear a given .vgbs polygon, which
+    3.0.1 uses in engineering mode only."""
+    gbx, path = job.gearbox, job.files["gearbox"]
+    kind = files.json_value(gbx, "GearboxType", path, "Body", "string", default="AMT")
+    if kind not in ("MT", "AMT"):
+        files.fail(f"{files.file_name(path)}: Body.GearboxType", f"must be MT or AMT, got {kind[:20]!r}")
+    declaration = bool(gbx.get("SavedInDeclMode", True))
+    fields = {"type": kind.lower()}
+    if declaration:
+        fields["traction_interruption_s"] = 2.0 if kind == "MT" else 1.0
+        fields["early_upshift"] = kind == "AMT"
+    else:
+        fields["traction_interruption_s"] = files.json_value(gbx, "TracInt", path, "Body", default=2.0 if kind == "MT" else 1.0)
+        fields["early_upshift"] = bool(files.json_value(gbx, "EaryShiftUp", path, "Body", "bool", default=kind == "AMT"))
+    return fields
+
+
+def _gears(job, notes) -> list:
+    declaration = bool(job.gearbox.get("SavedInDeclMode", True))
+    gears = []
+    for i, (r, m) in enumerate(zip(job.gear_ratios, job.gear_loss_maps)):
+        gear = {"ratio": float(r), **_loss_map(m, f"gear {i + 1} loss map", notes)}
+        polygon = job.gear_shift_polygons[i] if i < len(job.gear_shift_polygons) else None
+        if polygon is not None and not declaration:
+            gear["shift_polygon"] = {k: [float(x) for x in v] for k, v in polygon.items()}
+        gears.append(gear)
+    return gears
 
 
 def _vecto_field(native: str, job) -> str:

@@ -1,0 +1,260 @@
+// VECTO's shift strategy (shift_strategy=vecto): polygon corners by hand (notes 5.2), the upshift
+// at the step the operating point crosses the up line, the traction interruption with the idle
+// controller's engine speed course, the minimum engaged time, the emergency upshift; and the
+// full-load fallback of both strategies on a long climb.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "hes/prepared.hpp"
+#include "hes/run.hpp"
+#include "hes/simulator.hpp"
+#include "hes/units.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+using hes_test::json;
+constexpr double kRpm = hes::kRpmToRadps;
+
+hes::Curve1D curve_rpm(const std::vector<double>& n_rpm, const std::vector<double>& t) {
+    std::vector<double> w;
+    for (double n : n_rpm) w.push_back(n * kRpm);
+    return hes::Curve1D(w, t, "test");
+}
+
+hes::Options vecto_shift_options(const std::string& strategy = "vecto") {
+    hes::Options o;
+    // The paper's model with VECTO's step scheme (its idle controller runs the interruption).
+    hes::set_model(o, "paper", {{"step", "vecto_end_of_step"}, {"shift_strategy", strategy}});
+    return o;
+}
+
+// A polygon that depends on speed only: down at `down_rpm`, up at `up_rpm` for every torque.
+json speed_only_polygon(double down_rpm, double up_rpm) {
+    return {{"engine_torque_nm", {-2000.0, 4000.0}}, {"downshift_rpm", {down_rpm, down_rpm}}, {"upshift_rpm", {up_rpm, up_rpm}}};
+}
+
+// Gearbox input speed (rpm) of the simple vehicle in gear g (ratios 6.0 3.6 2.2 1.5 1.0 0.8,
+// axle 4, radius 0.5 m) at v km/h.
+double input_rpm(double v_kmh, double gear_ratio) { return v_kmh / 3.6 / 0.5 * 4.0 * gear_ratio / kRpm; }
+
+hes::Cycle ramp(double from_kmh, double to_kmh, double kmh_per_s) {
+    hes::CycleColumns c;
+    const int n = static_cast<int>(std::round((to_kmh - from_kmh) / kmh_per_s));
+    for (int t = 0; t <= n; ++t) c.time_s.push_back(t), c.speed_kmh.push_back(from_kmh + kmh_per_s * t);
+    return hes::build_cycle(c);
+}
+
+}  // namespace
+
+// Notes 5.2 by hand on a curve (rpm, Nm): 600/1000, 1000/2000, 1600/2000, 2200/1000, idle 600.
+// P = n T: P_max = 1600 * 2000 = 3.2e6 (the falling segment T = 14000/3 - 5n/3 peaks at 1400,
+// outside it). n_lo on the first segment, T = 2.5 n - 500: 2.5 n^2 - 500 n = 0.55 P_max.
+// n_95h on the last: (5/3) n^2 - (14000/3) n + 0.95 P_max = 0, the higher root. n_pref: the
+// integral from 600 reaches 0.51 A (A from idle to n_95h) on the flat segment.
+TEST(VectoShift, PolygonCornersByHand) {
+    const hes::Curve1D fl = curve_rpm({600, 1000, 1600, 2200}, {1000, 2000, 2000, 1000});
+    const hes::PolygonCorners c = hes::polygon_corners(fl, 600 * kRpm);
+    const double p_max = 3.2e6;
+    const double n_lo = (500 + std::sqrt(500.0 * 500 + 4 * 2.5 * 0.55 * p_max)) / 5;
+    const double a = 5.0 / 3, b = -14000.0 / 3, cc = 0.95 * p_max;
+    const double n_95h = (-b + std::sqrt(b * b - 4 * a * cc)) / (2 * a);
+    const double t_95h = 14000.0 / 3 - 5.0 / 3 * n_95h;
+    const double area = 1500.0 * 400 + 2000.0 * 600 + 0.5 * (2000 + t_95h) * (n_95h - 1600);
+    const double n_pref = 1000 + (0.51 * area - 1500.0 * 400) / 2000;
+    EXPECT_NEAR(c.t_max, 2000, 1e-9);
+    EXPECT_NEAR(c.p_max, p_max * kRpm, 1e-6);
+    EXPECT_NEAR(c.n_lo / kRpm, n_lo, 1e-6);
+    EXPECT_NEAR(c.n_95h / kRpm, n_95h, 1e-6);
+    EXPECT_NEAR(c.n_pref / kRpm, n_pref, 1e-6);
+
+    const hes::ShiftPolygon p = hes::computed_polygon(fl, 600 * kRpm);
+    ASSERT_EQ(p.down.speed.size(), 3u);
+    EXPECT_NEAR(p.down.torque_nm[1], 2000 * 600 / (n_pref + n_lo - 600), 1e-6);
+    EXPECT_NEAR(p.down.speed[2] / kRpm, 0.5 * (n_pref + n_lo), 1e-6);
+    EXPECT_NEAR(p.up.torque_nm[1], 2000 * (n_pref - 600) / (n_95h - 600), 1e-6);
+    EXPECT_NEAR(p.up.speed[0] / kRpm, n_pref, 1e-6);
+    EXPECT_NEAR(p.up.speed[2] / kRpm, n_95h, 1e-6);
+    // Left of the down line at full torque, right of the up line halfway up its sloped part.
+    EXPECT_TRUE(p.below_down(0.5 * (n_pref + n_lo) * kRpm - 1e-6, 2000));
+    EXPECT_FALSE(p.below_down(0.5 * (n_pref + n_lo) * kRpm + 1e-6, 2000));
+    const double t_mid = 0.5 * (p.up.torque_nm[1] + 2000), n_mid = 0.5 * (n_pref + n_95h);
+    EXPECT_TRUE(p.above_up(n_mid * kRpm + 1e-6, t_mid));
+    EXPECT_FALSE(p.above_up(n_mid * kRpm - 1e-6, t_mid));
+    EXPECT_TRUE(p.below_down(590 * kRpm, -100));  // below idle
+}
+
+// The 40 t engine of VECTO's examples (its .vfld points): the corners the notes list (table 5.2).
+TEST(VectoShift, PolygonCornersOfTheFortyTonneEngine) {
+    const hes::Curve1D fl = curve_rpm({560, 600, 799.9999999, 1000, 1200, 1400, 1599.999999, 1800, 2000.000001, 2100},
+                                      {1180, 1282, 1791, 2300, 2300, 2300, 2079, 1857, 1352, 1100});
+    const hes::PolygonCorners c = hes::polygon_corners(fl, 560 * kRpm);
+    EXPECT_NEAR(c.n_lo / kRpm, 900.0, 0.5);
+    EXPECT_NEAR(c.n_pref / kRpm, 1248.0, 0.5);
+    EXPECT_NEAR(c.n_95h / kRpm, 1857.5, 0.5);
+    EXPECT_NEAR(c.p_max * 1e-3, 350.5, 0.1);
+}
+
+// A manual box with a speed-only polygon (down 700 rpm, up 1500 rpm), early upshift off: starting
+// at 20 km/h in gear 3 (933 rpm; gear 4 would turn 636 rpm, below its down line) on a ramp of
+// 0.5 km/h per second, the upshift starts at the first step whose end speed turns gear 3 above
+// 1500 rpm; then 2 s without traction (two 1 s steps in neutral) and gear 4.
+TEST(VectoShift, UpshiftAtTheUpLineThenTwoSecondsOfInterruptionWithTheIdleController) {
+    json j = hes_test::simple_vehicle(6);
+    j["gearbox"]["type"] = "mt";
+    for (auto& g : j["gearbox"]["gears"]) g["shift_polygon"] = speed_only_polygon(700, 1500);
+    const hes::Vehicle v = hes::load_vehicle_json(j.dump());
+    EXPECT_DOUBLE_EQ(v.gearbox.traction_interruption_s, 2.0);
+    EXPECT_FALSE(v.gearbox.early_upshift);
+    const hes::Options o = vecto_shift_options();
+    const hes::Result r = hes::simulate(*hes::prepare(v, o), ramp(20, 40, 0.5), true);
+    const auto& s = r.steps;
+    ASSERT_EQ(s(0, hes::kGear), 3);
+    int k_up = 0;  // the first step whose end speed is above 1500 rpm in gear 3
+    while (input_rpm(20 + 0.5 * (k_up + 1), 2.2) <= 1500) ++k_up;
+    for (int k = 0; k < k_up; ++k) ASSERT_EQ(s(k, hes::kGear), 3) << "step " << k;
+    EXPECT_EQ(s(k_up, hes::kGear), 0);
+    EXPECT_EQ(s(k_up + 1, hes::kGear), 0);
+    EXPECT_EQ(s(k_up + 2, hes::kGear), 4);
+    EXPECT_EQ(r.total.gear_shifts, 1);
+    const double aux = 2000.0, inertia = r.engine_inertia_kgm2;
+    double w_prev = s(k_up - 1, hes::kEngineSpeed) * kRpm;
+    const double p0 = s(k_up - 1, hes::kEnginePower) * 1e3;
+    for (int i = 0; i < 2; ++i) {
+        const int k = k_up + i;
+        // No traction: nothing passes the clutch; the engine carries its auxiliaries and inertia.
+        EXPECT_EQ(s(k, hes::kClutchState), hes::kClutchOpen);
+        EXPECT_EQ(s(k, hes::kPowerFirst + hes::kClutchLoss), 0.0);
+        EXPECT_EQ(s(k, hes::kPowerFirst + hes::kGearboxLoss), 0.0);
+        EXPECT_NEAR(s(k, hes::kEnginePower), (aux + 0) * 1e-3 + s(k, hes::kPowerFirst + hes::kEngineInertia), 1e-9);
+        EXPECT_LE(s(k, hes::kPowerFirst + hes::kBrake), 1e-6);
+        EXPECT_LT(s(k, hes::kAcceleration_), 0.0);  // it rolls: the road loads decelerate it
+        // The idle controller (notes 4.7) by hand: target (P0 - P_drag) max(1 - 0.75 t, 0) + P_drag;
+        // above the aux power the speed holds, else it runs down along the drag curve (-100 Nm).
+        const double t = i + 1.0, p_drag = -100.0 * w_prev;
+        const double target = (p0 - p_drag) * std::max(1 - 0.75 * t, 0.0) + p_drag;
+        double w = w_prev;
+        if (target - aux <= 0) {
+            w = std::max(600 * kRpm, w_prev + (target - aux) / w_prev / inertia * 1.0);
+            const double w_drag_sq = w_prev * w_prev + 2 * 1.0 * (p_drag - aux) / inertia;
+            if (w * w < w_drag_sq) w = std::sqrt(w_drag_sq);
+        }
+        EXPECT_NEAR(s(k, hes::kEngineSpeed) * kRpm, w, 1e-9) << "interruption step " << i;
+        w_prev = w;
+    }
+    // The second second runs the engine down (t = 2 s: the target is the drag power).
+    EXPECT_LT(s(k_up + 1, hes::kEngineSpeed), s(k_up, hes::kEngineSpeed));
+    EXPECT_NEAR(r.total.ledger_residual_kwh(), 0.0, 1e-9);
+}
+
+// Emergency upshift (no time limit): with the up line far out of reach, gear 3 is left at the
+// first step whose end speed would turn it at 1.2 n_rated - 0.2 n_idle or more. Full load
+// 1500 Nm to 2000 rpm, falling to 0 at 3000 rpm: n_rated = 2000, the limit 2280 rpm.
+TEST(VectoShift, EmergencyUpshiftAboveTheSpeedLimit) {
+    json j = hes_test::simple_vehicle(6);
+    auto& fl = j["engine"]["full_load_curve"];
+    fl["speed_rpm"] = {500.0, 2000.0, 3000.0};
+    fl["full_load_torque_nm"] = {1500.0, 1500.0, 0.0};
+    fl["drag_torque_nm"] = {-100.0, -100.0, -100.0};
+    auto& fm = j["engine"]["fuel_map"];  // the map extended to the curve's last speed
+    for (double n : {2750.0, 3000.0})
+        for (double t : {-100.0, 0.0, 1600.0}) {
+            fm["speed_rpm"].push_back(n);
+            fm["torque_nm"].push_back(t);
+            fm["fuel_g_per_h"].push_back(t < 0 ? 0.0 : hes_test::map_fuel_g_per_h(n, t));
+        }
+    j["gearbox"]["early_upshift"] = false;
+    for (auto& g : j["gearbox"]["gears"]) g["shift_polygon"] = speed_only_polygon(700, 4000);
+    const hes::Vehicle v = hes::load_vehicle_json(j.dump());
+    EXPECT_NEAR(v.engine.rated_speed / kRpm, 2000, 1e-6);
+    const hes::Result r = hes::simulate(*hes::prepare(v, vecto_shift_options()), ramp(20, 60, 0.5), true);
+    const auto& s = r.steps;
+    ASSERT_EQ(s(0, hes::kGear), 3);
+    int k_up = 0;
+    while (input_rpm(20 + 0.5 * (k_up + 1), 2.2) < 2280) ++k_up;
+    for (int k = 0; k < k_up; ++k) ASSERT_EQ(s(k, hes::kGear), 3) << "step " << k;
+    EXPECT_EQ(s(k_up, hes::kGear), 0);  // 1 s interruption (AMT)
+    EXPECT_EQ(s(k_up + 1, hes::kGear), 4);
+    for (Eigen::Index k = 0; k < s.rows(); ++k) EXPECT_LT(s(k, hes::kEngineSpeed), 2280.0) << k;
+}
+
+// Minimum engaged time: between engaging a gear and the next shift at least TI + 2 s, on a
+// smooth cycle (20..80 km/h, hills) that needs no emergency shift.
+TEST(VectoShift, MinimumEngagedTimeIsInterruptionPlusTwoSeconds) {
+    for (const char* type : {"amt", "mt"}) {
+        json j = hes_test::simple_vehicle(12);
+        j["gearbox"]["type"] = type;
+        const hes::Vehicle v = hes::load_vehicle_json(j.dump());
+        hes::CycleColumns c;
+        for (int t = 0; t <= 900; ++t) {
+            c.time_s.push_back(t);
+            c.speed_kmh.push_back(50 + 30 * std::sin(2 * M_PI * t / 120.0));
+            c.grade_percent.push_back(3 * std::sin(2 * M_PI * t / 300.0));
+        }
+        const hes::Result r = hes::simulate(*hes::prepare(v, vecto_shift_options()), hes::build_cycle(c), true);
+        const auto& s = r.steps;
+        const double ti = v.gearbox.traction_interruption_s;
+        double engaged_at = 0;
+        int shifts = 0;
+        for (Eigen::Index k = 1; k < s.rows(); ++k) {
+            const int a = static_cast<int>(s(k - 1, hes::kGear)), b = static_cast<int>(s(k, hes::kGear));
+            const double t0 = s(k, hes::kTime) - s(k, hes::kStepDuration);
+            if (a == 0 && b != 0) engaged_at = t0;
+            if (a != 0 && b == 0) {
+                ++shifts;
+                EXPECT_GE(t0 - engaged_at, ti + 2.0 - 1e-9) << type << " shift at " << t0;
+            }
+            if (a != 0 && b != 0) EXPECT_EQ(a, b) << type << ": a shift without interruption at " << t0;
+        }
+        EXPECT_GE(shifts, 8) << type;
+        EXPECT_EQ(shifts, r.total.gear_shifts) << type;
+        EXPECT_NEAR(r.total.ledger_residual_kwh(), 0.0, 1e-9) << type;
+    }
+}
+
+// The full-load fallback: a long 5 % climb wished at 80 km/h with an engine that cannot carry it
+// (flat 500 Nm to 2500 rpm). Both strategies, a 6- and a 12-speed box: the vehicle settles in one
+// gear (no shift in the last 300 s), never stalls, and holds a steady speed; the HES rules' fallback
+// (the carrying gear, then the speed in it) reaches the best steady speed any gear allows, computed
+// here from the road load and the engine's power (within 3 %); VECTO's strategy rides full load in
+// the gear its polygons give (at least 70 % of it).
+TEST(FullLoadFallback, LongClimbSettlesInOneGearWithoutHuntingOrStall) {
+    for (int gears : {6, 12}) {
+        for (const char* strategy : {"hes", "vecto"}) {
+            const hes::Vehicle v = hes::load_vehicle_json(hes_test::simple_vehicle(gears, 500.0).dump());
+            const hes::Options o = vecto_shift_options(strategy);
+            const hes::Result r = hes::simulate(*hes::prepare(v, o), hes_test::constant_cycle(900, 80.0, 5.0), true);
+            const auto& s = r.steps;
+            const Eigen::Index n = s.rows();
+            const int last_gear = static_cast<int>(s(n - 1, hes::kGear));
+            double v_min = 1e9, v_max = 0;
+            for (Eigen::Index k = n - 300; k < n; ++k) {
+                EXPECT_EQ(s(k, hes::kGear), last_gear) << gears << " gears, " << strategy << ", step " << k;
+                v_min = std::min(v_min, s(k, hes::kSpeed)), v_max = std::max(v_max, s(k, hes::kSpeed));
+            }
+            for (Eigen::Index k = 0; k < n; ++k) ASSERT_GT(s(k, hes::kSpeed), 5.0) << gears << " " << strategy << " stalled at " << k;
+            EXPECT_LT(v_max - v_min, 0.5) << gears << " " << strategy;
+            EXPECT_LE(r.total.gear_shifts, gears) << gears << " " << strategy;  // down the box once at most
+            // The best steady speed: max over gears and speeds of v where the engine's full-load
+            // power through the driveline carries the road load (m g (sin + f cos) + air) and aux.
+            const double m = v.mass_kg, theta = std::atan(0.05);
+            double best = 0;
+            for (std::size_t g = 0; g < v.gearbox.gears.size(); ++g) {
+                const double ratio = v.gearbox.gears[g].ratio(), eta = (ratio == 1.0 ? 0.99 : 0.97) * 0.96;
+                for (double vv = 1.0; vv < 30; vv += 0.001) {
+                    const double w = vv / 0.5 * 4.0 * ratio;
+                    if (w < 600 * kRpm || w > 2500 * kRpm) continue;
+                    const double road = m * 9.81 * (std::sin(theta) + 0.007 * std::cos(theta)) + 0.5 * 1.188 * 6.0 * vv * vv;
+                    if ((500.0 * w - 2000.0) * eta >= road * vv) best = std::max(best, vv);
+                }
+            }
+            const double settled = s(n - 1, hes::kSpeed) / 3.6;
+            if (std::string(strategy) == "hes") EXPECT_GT(settled, 0.97 * best) << gears << " gears";
+            else EXPECT_GT(settled, 0.7 * best) << gears << " gears";
+            EXPECT_LE(settled, best * 1.001) << gears << " " << strategy;
+            EXPECT_NEAR(r.total.ledger_residual_kwh(), 0.0, 1e-9);
+        }
+    }
+}

@@ -222,9 +222,10 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     model is "paper" (the HES paper, default) or "vecto" (VECTO 3.0.1 parity); model_options
     override single options, e.g. {"fuel_map": "bilinear"} (docs/model.md lists them).
     driver: "trace" (follow a time trace) or "vecto" (VECTO's distance-based driver); default: trace
-    on time cycles, vecto on distance cycles (.vdri). shift_strategy: the model option of that name.
-    acceleration_limits: the driver's limits on a distance cycle, a `.vacc` path or a dict
+    on time cycles, vecto on distance cycles (.vdri).     acceleration_limits: the driver's limits on a distance cycle, a `.vacc` path or a dict
     {"speed_kmh": [...], "acc_mps2": [...], "dec_mps2": [...]} (default: declaration Truck.vacc).
+    shift_strategy ("hes": the HES shift rules, default; "vecto": VECTO's polygons with traction
+    interruption) is the model option of that name, over model_options.
     Bad input raises hes.InputError naming the field.
     """
     _check_loading(payload_fraction, passengers)
@@ -307,6 +308,14 @@ def _overrides(model_options) -> list[tuple[str, str]]:
     return [(str(k), str(v).lower() if isinstance(v, bool) else str(v)) for k, v in (model_options or {}).items()]
 
 
+def _shift_override(shift_strategy) -> list[tuple[str, str]]:
+    if shift_strategy is None:
+        return []
+    if not isinstance(shift_strategy, str):
+        _core.raise_input_error("shift_strategy", f"must be hes or vecto, got {type(shift_strategy).__name__}")
+    return [("shift_strategy", shift_strategy)]
+
+
 def _weights(whtc_weights) -> tuple[float, float, float]:
     weights = tuple(whtc_weights) if whtc_weights is not None else (1 / 3, 1 / 3, 1 / 3)
     if len(weights) != 3:
@@ -323,9 +332,11 @@ class PreparedVehicle:
     vehicle file.
     """
 
-    def __init__(self, prepared, vehicle_record):
+    def __init__(self, prepared, vehicle_record, remake=None):
         self._prepared = prepared
         self._vehicle_record = vehicle_record
+        self._remake = remake  # overrides -> the same vehicle prepared with them added
+        self._by_shift_strategy = {}
 
     @property
     def vehicle(self) -> _core.Vehicle:
@@ -341,12 +352,23 @@ class PreparedVehicle:
         """One run over `cycle` (default: the demonstration cycle), with an optional variant.
         driver, shift_strategy and acceleration_limits as in hes.simulate."""
         _check_loading(payload_fraction, passengers)
+        prepared = self._with_shift_strategy(shift_strategy)
         c, c_record = load_cycle(cycle)
         c, _ = _with_limits(c, acceleration_limits)
         variant = dict(variant, payload_fraction=None if payload_fraction is None else float(payload_fraction),
                        passengers=None if passengers is None else float(passengers))  # numpy numbers too
-        return _result(self._prepared.run(c, c_record, variant, bool(record_steps),
-                                          _overrides(_driver_options(None, driver, shift_strategy))))
+        return _result(prepared.run(c, c_record, variant, bool(record_steps),
+                                    _overrides(_driver_options(None, driver, None))))
+
+    def _with_shift_strategy(self, shift_strategy):
+        override = _shift_override(shift_strategy)
+        if not override or self.model_options.get("shift_strategy") == shift_strategy or self._remake is None:
+            if override and self._remake is None and self.model_options.get("shift_strategy") != shift_strategy:
+                _core.raise_input_error("shift_strategy", "this prepared vehicle cannot be re-prepared; use hes.prepare(model_options=...)")
+            return self._prepared
+        if shift_strategy not in self._by_shift_strategy:  # prepared once per strategy (validates the name)
+            self._by_shift_strategy[shift_strategy] = self._remake(override)
+        return self._by_shift_strategy[shift_strategy]
 
     def simulate_many(self, cycles_or_cycle: Any = None, variants: list[Mapping[str, Any]] | None = None, *,
                       threads: int = 0, record_steps: bool = False) -> list[dict]:
@@ -380,5 +402,6 @@ def prepare(vehicle: Any = None, *, model: str = "paper", model_options: Mapping
         warnings.warn("hes.prepare(whtc_weights=...) is deprecated: use whtc_weights_outside_phases", DeprecationWarning, 2)
         whtc_weights_outside_phases = whtc_weights if whtc_weights_outside_phases is None else whtc_weights_outside_phases
     v, v_record = load_vehicle(vehicle)
-    return PreparedVehicle(_core.prepare(v, v_record, _weights(whtc_weights_outside_phases), str(model), _overrides(model_options)),
-                           v_record)
+    weights, overrides = _weights(whtc_weights_outside_phases), _overrides(model_options)
+    return PreparedVehicle(_core.prepare(v, v_record, weights, str(model), overrides), v_record,
+                           lambda extra: _core.prepare(v, v_record, weights, str(model), overrides + extra))

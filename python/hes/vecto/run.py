@@ -363,14 +363,13 @@ def _load_cycle(run: PlannedRun):
 def _simulate(run: PlannedRun, cycle, shift_strategy, record_steps):
     from ..api import prepare
 
-    prepared = prepare(run.vehicle, model="vecto", whtc_weights_outside_phases=run.whtc_weights)
+    options = {"shift_strategy": shift_strategy} if shift_strategy is not None else None
+    prepared = prepare(run.vehicle, model="vecto", model_options=options, whtc_weights_outside_phases=run.whtc_weights)
     kwargs = {}
     if run.distance_based:
         kwargs["driver"] = "vecto"
         if run.acceleration_limits is not None:
             kwargs["acceleration_limits"] = str(run.acceleration_limits)
-    if shift_strategy is not None:
-        kwargs["shift_strategy"] = shift_strategy
     return prepared.simulate(cycle, record_steps=record_steps, **kwargs)
 
 

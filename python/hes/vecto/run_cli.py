@@ -33,8 +33,9 @@ def add_compare_arguments(compare_parser) -> None:
     compare_parser.add_argument("--missions", action="store_true",
                                 help="run the job's missions with VECTO's driver and compare with the results "
                                      "folder's .vsum run by run (no .vmod needed)")
-    compare_parser.add_argument("--shift-strategy", choices=("hes", "vecto"), default=None,
-                                help="with --missions: gear shifting hes (default) or vecto")
+    if not any("--shift-strategy" in a.option_strings for a in compare_parser._actions):  # the .vmod compare may have it
+        compare_parser.add_argument("--shift-strategy", choices=("hes", "vecto"), default=None,
+                                    help="with --missions: gear shifting hes (default) or vecto")
     compare_parser.add_argument("--workers", type=int, default=None, help="with --missions: simulation threads")
 
 
@@ -65,6 +66,8 @@ def compare_main(args) -> int:
     results = args.results_dir or args.results
     if not results:
         files.fail("RESULTS_DIR", "give VECTO's results folder (hes vecto compare JOB.vecto RESULTS_DIR --missions)")
+    if args.shift_strategy not in (None, "hes", "vecto"):
+        files.fail("--shift-strategy", f"with --missions: hes or vecto, got {files.show(args.shift_strategy)}")
     if args.out:
         files.check_out_dir(args.out)
     comparison = mission_compare.compare_missions(args.job, results, args.declaration, shift_strategy=args.shift_strategy,

@@ -253,9 +253,9 @@ def _engineering_vehicle(job, job_path) -> tuple:
                                 "motorway": float(eng["WHTC-Motorway"])},
         },
         "gearbox": {
-            "gears": [{"ratio": float(r), **importer._loss_map(m, f"gear {i + 1} loss map", notes)}
-                      for i, (r, m) in enumerate(zip(job.gear_ratios, job.gear_loss_maps))],
+            "gears": importer._gears(job, notes),  # with the engineering-mode .vgbs polygons
             "torque_reserve": min(torque_reserve, 0.9), "shift_delay_s": shift_time,
+            **importer._shift_strategy_fields(job),  # box type, traction interruption, early upshift
         },
         "final_drive": {"ratio": float(job.axle_ratio), **importer._loss_map(job.axle_loss_map, "axle loss map", notes)},
         "retarder": importer._retarder(job.retarder),

@@ -5,6 +5,9 @@
 //     hes_bench [repeats] [batch_runs]
 //     hes_bench --profile N     # N summary-only runs, nothing else (for callgrind)
 //     hes_bench --long N        # one summary-only run of N steps (the demo cycle repeated): time, peak RSS
+//     hes_bench --distance VEHICLE.json CYCLE.vdri [MODEL] [REPEATS]
+//                               # VECTO's driver over a distance cycle (vehicle prepared once): median wall
+//                               # time with the step table and summary-only
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -14,6 +17,7 @@
 #include <vector>
 
 
+#include "hes/error.hpp"
 #include "hes/prepared.hpp"
 #include "hes/run.hpp"
 
@@ -66,7 +70,29 @@ hes::Cycle repeated(const hes::Cycle& c, std::size_t steps) {
 
 }  // namespace
 
+int distance_run(int argc, char** argv) {
+    const hes::Vehicle v = hes::load_vehicle_json(hes::read_input_file(argv[2], "vehicle"));
+    const hes::Cycle c = hes::load_cycle_file(argv[3]);
+    hes::Options o;
+    hes::set_model(o, argc > 4 ? argv[4] : "vecto", {});
+    const int repeats = argc > 5 ? std::atoi(argv[5]) : 50;
+    const auto prepared = hes::prepare(v, o);
+    double checksum = 0;
+    std::size_t steps = 0;
+    double duration = 0;
+    const double with_steps = median_s(repeats, [&] {
+        const hes::Result r = hes::simulate(*prepared, c, true);
+        checksum += r.total.co2_g, steps = static_cast<std::size_t>(r.total.steps), duration = r.total.duration_s;
+    });
+    const double without_steps = median_s(repeats, [&] { checksum += hes::simulate(*prepared, c, false).total.co2_g; });
+    std::printf("{\"cycle\": \"%s\", \"length_m\": %.1f, \"steps\": %zu, \"duration_s\": %.1f, \"repeats\": %d, "
+                "\"median_s_with_steps\": %.9g, \"median_s_summary_only\": %.9g, \"checksum\": %.9g}\n",
+                argv[3], c.distance ? c.distance->length_m() : 0.0, steps, duration, repeats, with_steps, without_steps, checksum);
+    return 0;
+}
+
 int main(int argc, char** argv) {
+    if (argc > 3 && std::strcmp(argv[1], "--distance") == 0) return distance_run(argc, argv);
     const hes::Vehicle v = hes::load_vehicle_json(hes::default_vehicle_json());
     const hes::Cycle c = hes::parse_cycle_csv(hes::default_cycle_csv());
     const auto prepared = hes::prepare(v, {});

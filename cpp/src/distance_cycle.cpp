@@ -17,6 +17,7 @@ namespace {
 
 constexpr double kMaxSpeedKmh = 200.0;
 constexpr double kMaxGradePercent = 40.0;
+constexpr double kMaxLimitSpeedKmh = 150.0;  // acceleration limits must hold (extrapolated) up to here
 
 std::string trim(const std::string& s) {
     const auto b = s.find_first_not_of(" \t\r");
@@ -158,10 +159,10 @@ AccelerationLimits build_acceleration_limits(const std::vector<double>& speed_km
         a.acc_mps2.push_back(acc[i]);
         a.dec_mps2.push_back(dec[i]);
     }
-    // Extrapolated beyond the ends, a limit must keep its sign up to 200 km/h and down to 0.
-    for (double v : {0.0, kMaxSpeedKmh / 3.6}) {
-        if (!(a.acc(v) > 0)) throw InputError(source + ".acc", "extrapolates to a non-positive acceleration within 0-200 km/h");
-        if (!(a.dec(v) < 0)) throw InputError(source + ".dec", "extrapolates to a non-negative deceleration within 0-200 km/h");
+    // Extrapolated beyond the ends, a limit must keep its sign from 0 up to 150 km/h.
+    for (double v : {0.0, kMaxLimitSpeedKmh / 3.6}) {
+        if (!(a.acc(v) > 0)) throw InputError(source + ".acc", "extrapolates to a non-positive acceleration within 0-150 km/h");
+        if (!(a.dec(v) < 0)) throw InputError(source + ".dec", "extrapolates to a non-negative deceleration within 0-150 km/h");
     }
     return a;
 }

@@ -19,7 +19,7 @@ namespace hes {
 
 namespace {
 
-double whtc_factor(const Engine& e, const Options& o, std::string phase) {
+inline double whtc_factor(const Engine& e, const Options& o, std::string phase) {
     // Phase names match whatever their case ("Urban", "urban").
     std::transform(phase.begin(), phase.end(), phase.begin(), [](unsigned char c) { return std::tolower(c); });
     const bool by_phase = o.model.whtc == WhtcWeighting::ByPhase;
@@ -36,7 +36,7 @@ using Sum = std::true_type;
 using Max = std::false_type;
 
 // One step into its phase's summary, from HES_SUMMARY_FIELDS.
-void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance_m, double deficit_mps,
+inline void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance_m, double deficit_mps,
                 double fuel_map_kg, double fuel_kg, double co2_kg, bool shifted) {
     const bool reduced = deficit_mps > kSpeedTolerance;
     const double e_kwh = op.p_engine * dt * kJouleToKwh;
@@ -47,14 +47,14 @@ void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance
     (void)fuel_map_kg, (void)fuel_kg, (void)co2_kg, (void)shifted, (void)reduced;
 }
 
-void merge(Summary& into, const Summary& s) {
+inline void merge(Summary& into, const Summary& s) {
     for (int t = 0; t < kEnergyTermCount; ++t) into.energy_kwh[t] += s.energy_kwh[t];
 #define HES_MERGE(name, type, merge, step) merge_field(into.name, s.name, merge{});
     HES_SUMMARY_FIELDS(HES_MERGE)
 #undef HES_MERGE
 }
 
-void check_cycle(const Cycle& c) {
+inline void check_cycle(const Cycle& c) {
     if (c.distance_based()) {
         if (c.distance->rows() < 2) throw InputError("cycle", "needs at least 2 rows");
         return;

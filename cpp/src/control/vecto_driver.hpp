@@ -86,7 +86,14 @@ public:
             return st;
         }
         const double target = c_.speed_mps[row_];
-        const double s_next = c_.distance_m[row_ + 1];
+        // The next row where the target changes or the vehicle stops (a row that changes only
+        // the gradient does not end a step: the step's gradient comes from the altitude).
+        if (event_ <= row_) {
+            event_ = row_ + 1;
+            while (event_ + 1 < n && c_.stop_s[event_] == 0 && c_.speed_mps[event_] == target && c_.approach_mps[event_] == target)
+                ++event_;
+        }
+        const double s_next = c_.distance_m[event_];
         double ds = v > 0 ? std::max(kStepTime * v, 2 * kMinStep) : kDriveOffDistance;
         // Land on the next row; a small leftover is taken into this step.
         if (s + ds > s_next - 2 * kMinStep) ds = s_next - s;
@@ -99,6 +106,7 @@ public:
             std::size_t best_row = kNone;
             bool best_coast = false;
             for (std::size_t j = row_ + 1; j < n && c_.distance_m[j] - s <= window; ++j) {
+                if (c_.approach_mps[j] == c_.speed_mps[j - 1]) continue;  // the target does not change here
                 const double vn = approach(j);
                 if (vn >= v) continue;
                 const bool coast = !kinematic_ && v >= kLacMinSpeed;
@@ -130,12 +138,16 @@ public:
                 st.action = DriverAction::Coast;
                 st.v1 = std::sqrt(std::max(0.0, v * v - 2 * kLacDeceleration * ds));  // refined by settle()
             } else {
-                // Brake phase: a constant deceleration that reaches vn exactly at the row.
+                // Brake phase: the deceleration that reaches vn exactly at the row, at most the
+                // limit (the stronger of dec(v) and dec(v_end), notes 6.1 Brake). Started where the
+                // .vacc braking distance says, this follows the limit curve down to vn.
                 if (to_go <= ds + 2 * kMinStep || to_go <= 2 * kMinStep) {
                     ds = to_go;
                     st.v1 = vn;
                 } else {
-                    const double a = (vn * vn - v * v) / (2 * to_go);
+                    const double need = (vn * vn - v * v) / (2 * to_go);
+                    const double v_end = std::sqrt(std::max(0.0, v * v + 2 * a_.dec(v) * ds));
+                    const double a = std::max(need, std::min(a_.dec(v), a_.dec(v_end)));
                     st.v1 = std::sqrt(std::max(0.0, v * v + 2 * a * ds));
                 }
                 st.action = DriverAction::Brake;
@@ -165,25 +177,58 @@ public:
             const double hi = std::min(accelerate(in.v0, 1e3, st.ds), std::max(st.v_max, lo));
             coast(pt, in, op.gear, lo, hi, v1, op);
         } else if (st.action == DriverAction::Accelerate && st.overspeed && underload) {
-            coast(pt, in, op.gear, v1, std::max(v1, std::min(st.v_max, accelerate(in.v0, 1e3, st.ds))), v1, op);
+            // The solved point (brakes holding v1) is the lower bound: no solve for it.
+            coast(pt, in, op.gear, v1, std::max(v1, std::min(st.v_max, accelerate(in.v0, 1e3, st.ds))), v1, op, &op);
         }
     }
 
     // Full-load acceleration: the highest end speed over this step's distance that some gear can
-    // deliver (Shift concept: called by the strategy when no gear can deliver the wished v1).
+    // deliver (Shift concept: called by the strategy when no gear can deliver the wished v1). In
+    // one gear the excess torque over full load is a smooth function of the end speed: regula
+    // falsi on it, gear by gear from the preferred one down (and up) while the reachable speed
+    // grows; where no gear brackets a solution, a bisection over the speed with the strategy's
+    // nearest feasible gear.
     template <class Shift>
     OperatingPoint reduce_speed(Powertrain& pt, Shift& shift, const StepInput& in, int preferred_gear, double& v1) {
-        constexpr int kIterations = 40;
-        const double v0 = in.v0, ds = ds_;
+        const double v0 = in.v0, ds = ds_, wished = v1;
         const Slope& grade = *in.grade;
         auto dt_of = [&](double v_end) { return 2 * ds / std::max(v0 + v_end, 1e-6); };
-        // The lowest end speed: stopping within the step (or, driving off, a crawl).
-        double lo = v0 > 0 ? 0.0 : 0.05, hi = v1;
-        OperatingPoint q, at_lo;
+        OperatingPoint q, best;
+        double best_v = -1;
+        if (preferred_gear > 0) {
+            // From the preferred gear towards the engine's rated speed (most power), while the
+            // reachable end speed grows.
+            const double rated = pt.prepared().vehicle->engine.rated_speed;
+            best_v = full_load_speed(pt, in, preferred_gear, wished, best);
+            int g = preferred_gear;
+            if (best_v < 0 || best.engine_speed < rated) {
+                for (int h = g - 1; h >= 1; --h) {
+                    const double v = full_load_speed(pt, in, h, wished, q);
+                    if (v <= best_v && best_v >= 0) break;
+                    if (v > best_v) best_v = v, best = q;
+                    if (v >= 0 && q.engine_speed >= rated) break;
+                }
+            }
+            if (best_v >= 0 && best.gear == preferred_gear && best.engine_speed > rated) {
+                for (int h = g + 1; h <= pt.gears(); ++h) {
+                    const double v = full_load_speed(pt, in, h, wished, q);
+                    if (v <= best_v) break;
+                    best_v = v, best = q;
+                    if (q.engine_speed <= rated) break;
+                }
+            }
+        }
+        if (best_v >= 0) {
+            v1 = best_v;
+            pt.set_step_dt(dt_of(v1));
+            return best;
+        }
+        double lo = v0 > 0 ? 0.0 : 0.05, hi = wished;  // the lowest: stopping within the step, or a crawl
         pt.set_step_dt(dt_of(lo));
-        int g_lo = shift.feasible_gear(pt, v0, lo, dt_of(lo), grade, preferred_gear, q);
+        OperatingPoint at_lo;
+        int g_lo = shift.feasible_gear(pt, v0, lo, dt_of(lo), grade, std::max(preferred_gear, 1), q);
         at_lo = q;
-        for (int it = 0; it < kIterations && g_lo != 0 && hi - lo > 1e-7; ++it) {
+        for (int it = 0; it < 40 && g_lo != 0 && hi - lo > 1e-7; ++it) {
             const double mid = 0.5 * (lo + hi);
             pt.set_step_dt(dt_of(mid));
             const int gm = shift.feasible_gear(pt, v0, mid, dt_of(mid), grade, g_lo, q);
@@ -252,10 +297,80 @@ private:
         return (c_.altitude_m[i + 1] - c_.altitude_m[i]) / (c_.distance_m[i + 1] - c_.distance_m[i]);
     }
 
+    // The end speed over this step at which gear g runs the engine exactly at full load (the
+    // point in `out`), or -1 when g cannot deliver even braking at the limit, or can deliver
+    // `wished` (then no full-load point lies below it).
+    double full_load_speed(Powertrain& pt, const StepInput& in, int g, double wished, OperatingPoint& out) {
+        const double v0 = in.v0, ds = ds_;
+        auto excess = [&](double v_end, OperatingPoint& op) {
+            const double dt = 2 * ds / std::max(v0 + v_end, 1e-6);
+            pt.set_step_dt(dt);
+            pt.solve_into(op, v0, v_end, dt, *in.grade, g);
+            if (op.feasible) return std::min(op.engine_torque - op.full_load, -1e-9);
+            return std::max(op.engine_torque - op.full_load, 1e-9);
+        };
+        const double lo_bound = std::sqrt(std::max(0.0, v0 * v0 + 2 * a_.dec(v0) * ds)), hi_bound = wished;
+        if (!(hi_bound > lo_bound)) return -1;
+        // Start where the last full-load step's acceleration would end, then secant steps (the
+        // excess torque is nearly linear in the end speed) until the root is bracketed, then
+        // regula falsi (Illinois) inside the bracket.
+        const double guess = std::sqrt(std::max(0.0, v0 * v0 + 2 * last_full_load_a_ * ds));
+        double xa = std::min(std::max(guess, lo_bound), hi_bound);
+        OperatingPoint q;
+        double fa = excess(xa, q);
+        if (q.clutch == kClutchOpen) return -1;
+        double best = -1;
+        if (fa < 0) best = xa, out = q;
+        double xb = fa < 0 ? std::min(xa + 0.01, hi_bound) : std::max(xa - 0.01, lo_bound);
+        if (xb == xa) xb = fa < 0 ? xa - 0.01 : xa + 0.01;
+        double fb = excess(xb, q);
+        if (fb < 0 && xb > best) best = xb, out = q;
+        double lo = 0, hi = 0, f_lo = 0, f_hi = 0;
+        bool bracketed = false;
+        for (int it = 0; it < 12 && !bracketed; ++it) {
+            if ((fa < 0) != (fb < 0)) {
+                bracketed = true;
+                if (fa < 0) lo = xa, f_lo = fa, hi = xb, f_hi = fb;
+                else lo = xb, f_lo = fb, hi = xa, f_hi = fa;
+                break;
+            }
+            if (fb == fa) return best;
+            double xc = xb - fb * (xb - xa) / (fb - fa);
+            xc = std::min(std::max(xc, lo_bound), hi_bound);
+            if (xc == xb) {
+                // Pinned at a bound: the root lies beyond it.
+                if (fb < 0 && xb == hi_bound) return -1;  // the wished speed is deliverable in g
+                return best;
+            }
+            xa = xb, fa = fb, xb = xc;
+            fb = excess(xb, q);
+            if (fb < 0 && xb > best) best = xb, out = q;
+        }
+        if (!bracketed) return best;
+        int side = 0;
+        for (int it = 0; it < 30 && hi - lo > 1e-7 && f_lo < -1e-3; ++it) {
+            const double x = hi - f_hi * (hi - lo) / (f_hi - f_lo);
+            const double fx = excess(x, q);
+            if (fx < 0) {
+                lo = x, f_lo = fx;
+                if (x > best) best = x, out = q;
+                if (side == -1) f_hi *= 0.5;
+                side = -1;
+            } else {
+                hi = x, f_hi = fx;
+                if (side == 1) f_lo *= 0.5;
+                side = 1;
+            }
+        }
+        if (best >= 0) last_full_load_a_ = (best * best - v0 * v0) / (2 * ds);
+        return best;
+    }
+
     // The end speed in [lo, hi] at which the engine sits on its drag curve with no brake
     // (regula falsi on the engine's power above drag, minus the brake power); the bound when the
     // drag point lies outside.
-    void coast(Powertrain& pt, const StepInput& in, int gear, double lo, double hi, double& v1, OperatingPoint& op) {
+    void coast(Powertrain& pt, const StepInput& in, int gear, double lo, double hi, double& v1, OperatingPoint& op,
+               const OperatingPoint* at_lo = nullptr) {
         const double v0 = in.v0, ds = ds_;
         auto f = [&](double v_end, OperatingPoint& q) {
             const double dt = 2 * ds / std::max(v0 + v_end, 1e-6);
@@ -264,7 +379,13 @@ private:
             return q.fuel_cut ? -q.p[kBrake] - 1e-9 : (q.engine_torque - q.drag) * q.engine_speed;
         };
         OperatingPoint q;
-        double f_lo = f(lo, q);
+        double f_lo;
+        if (at_lo) {
+            q = *at_lo;
+            f_lo = q.fuel_cut ? -q.p[kBrake] - 1e-9 : (q.engine_torque - q.drag) * q.engine_speed;
+        } else {
+            f_lo = f(lo, q);
+        }
         if (f_lo >= 0) {  // even the slowest allowed end speed needs power: take it
             v1 = lo, op = q;
             return;
@@ -296,12 +417,13 @@ private:
     const DistanceCycle& c_;
     const AccelerationLimits& a_;
     bool kinematic_;
-    std::size_t row_ = 0, hint_ = 0;
+    std::size_t row_ = 0, hint_ = 0, event_ = 0;
     bool halt_pending_ = false;
     int halt_phase_ = 0;
     std::size_t mode_row_ = kNone;  // the row a coasting/braking action aims at
     bool mode_coast_ = false;
     double ds_ = 0;
+    double last_full_load_a_ = 0;  // the last full-load step's acceleration: the next search's start
 };
 
 }  // namespace hes

@@ -30,7 +30,7 @@ enum class ShiftStrategyModel { Hes, Vecto };                // the HES shift ru
     X(StepScheme, {"mean_speed", StepScheme::MeanSpeed}, {"vecto_end_of_step", StepScheme::VectoEndOfStep})  \
     X(ClutchModel, {"paper", ClutchModel::Paper}, {"vecto", ClutchModel::Vecto})                             \
     X(WhtcWeighting, {"by_phase", WhtcWeighting::ByPhase}, {"weights", WhtcWeighting::Weights})              \
-    X(DriverModel, {"auto", DriverModel::Auto}, {"trace", DriverModel::Trace}, {"vecto", DriverModel::Vecto})
+    X(DriverModel, {"auto", DriverModel::Auto}, {"trace", DriverModel::Trace}, {"vecto", DriverModel::Vecto}) \
     X(ShiftStrategyModel, {"hes", ShiftStrategyModel::Hes}, {"vecto", ShiftStrategyModel::Vecto})
 
 // Model options: member (= key), type, the paper's HES value (default), the VECTO 3.0.1 preset's

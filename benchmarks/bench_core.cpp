@@ -5,7 +5,7 @@
 //     hes_bench [repeats] [batch_runs]
 //     hes_bench --profile N     # N summary-only runs, nothing else (for callgrind)
 //     hes_bench --long N        # one summary-only run of N steps (the demo cycle repeated): time, peak RSS
-//     hes_bench --distance VEHICLE.json CYCLE.vdri [MODEL] [REPEATS]
+//     hes_bench --distance VEHICLE.json CYCLE.vdri [MODEL] [REPEATS] [KEY=VALUE...]
 //                               # VECTO's driver over a distance cycle (vehicle prepared once): median wall
 //                               # time with the step table and summary-only
 #include <algorithm>
@@ -74,7 +74,13 @@ int distance_run(int argc, char** argv) {
     const hes::Vehicle v = hes::load_vehicle_json(hes::read_input_file(argv[2], "vehicle"));
     const hes::Cycle c = hes::load_cycle_file(argv[3]);
     hes::Options o;
-    hes::set_model(o, argc > 4 ? argv[4] : "vecto", {});
+    std::vector<std::pair<std::string, std::string>> overrides;  // e.g. driver=trace
+    for (int i = 6; i < argc; ++i) {
+        const std::string kv = argv[i];
+        const auto eq = kv.find('=');
+        overrides.emplace_back(kv.substr(0, eq), eq == std::string::npos ? "" : kv.substr(eq + 1));
+    }
+    hes::set_model(o, argc > 4 ? argv[4] : "vecto", overrides);
     const int repeats = argc > 5 ? std::atoi(argv[5]) : 50;
     const auto prepared = hes::prepare(v, o);
     double checksum = 0;

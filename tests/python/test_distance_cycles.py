@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import hes
+import hes.vecto
 from conftest import REPO, assert_one_line_error
 
 SHARED = REPO.parent / "shared" / "reference" / "vecto"

@@ -211,3 +211,36 @@ TEST(VectoDriver, RefusedOnATimeCycle) {
         EXPECT_EQ(e.field(), "model.driver");
     }
 }
+
+#include "../../cpp/src/control/vecto_driver.hpp"
+
+TEST(VectoDriver, RollsWithTheClutchOpenUnderTheRoadLoadsAlone) {
+    // What a VECTO shift strategy uses in a traction interruption: the end speed over the step's
+    // distance at which the open driveline needs neither brake nor traction. With an efficiency
+    // axle and no retarder nothing turns against the wheels but the road loads, so
+    // (m + I_w / r^2) a = -(m g f_r + 1/2 rho CdA v_mean^2).
+    const hes::Vehicle v = hes::load_vehicle_document(hes_test::simple_vehicle());
+    const auto p = hes::prepare(v, {});
+    hes::RunState state;
+    hes::Powertrain pt(*p, state);
+    const auto d = hes::parse_vdri_csv("<s>,<v>,<grad>,<stop>\n0,0,0,1\n1,72,0,0\n5000,0,0,1\n", "c.vdri");
+    hes::VectoDriver driver(d, hes::declaration_truck_acceleration());
+    const hes::DriverStep st = driver.plan(1000, 20.0);  // cruising at 72 km/h: a 10 m step
+    ASSERT_NEAR(driver.step_distance(), 10.0, 1e-12);
+    const hes::Slope flat(0.0);
+    const hes::StepInput in{0, 0, 20.0, 0.5, &flat};
+    double v1 = 0;
+    const hes::OperatingPoint op = driver.roll(pt, in, st.v_max, v1);
+    EXPECT_EQ(op.gear, 0);
+    EXPECT_NEAR(op.p[hes::kBrake], 0.0, 0.5);  // within VECTO's search tolerance, 0.5 W
+    EXPECT_NEAR(op.p[hes::kTractionShortfall], 0.0, 0.5);
+    const double m = 12000, m_eff = m + 40.0 / 0.25, vm = 0.5 * (20 + v1);
+    const double a = (v1 * v1 - 400) / (2 * 10.0);
+    EXPECT_NEAR(a * m_eff, -(m * hes::kGravity * 0.007 + 0.5 * hes::kAirDensity * 6.0 * vm * vm), 1.0);
+    // Downhill at 8 % it would speed up: held at v_max by the brakes.
+    const hes::Slope down(-0.08);
+    const hes::StepInput in2{0, 0, 20.0, 0.5, &down};
+    const hes::OperatingPoint op2 = driver.roll(pt, in2, 20.0, v1);
+    EXPECT_DOUBLE_EQ(v1, 20.0);
+    EXPECT_GT(op2.p[hes::kBrake], 0.0);
+}

@@ -198,11 +198,20 @@ public:
         if (preferred_gear > 0) {
             // From the preferred gear towards the engine's rated speed (most power), while the
             // reachable end speed grows.
-            const double rated = pt.prepared().vehicle->engine.rated_speed;
+            const Engine& eng = pt.prepared().vehicle->engine;
+            const double rated = eng.rated_speed;
             best_v = full_load_speed(pt, in, preferred_gear, wished, best);
             int g = preferred_gear;
+            // A lower gear is tried only where its engine speed (from the ratios) offers more
+            // full-load power than the found point has.
+            std::size_t cursor = 0;
+            auto more_power = [&](int h) {
+                if (best_v < 0) return true;
+                const double w = best.engine_speed * pt.prepared().gears[h - 1].ratio / pt.prepared().gears[best.gear - 1].ratio;
+                return w <= eng.max_speed && eng.full_load_torque(w, cursor) * w > best.full_load * best.engine_speed;
+            };
             if (best_v < 0 || best.engine_speed < rated) {
-                for (int h = g - 1; h >= 1; --h) {
+                for (int h = g - 1; h >= 1 && more_power(h); --h) {
                     const double v = full_load_speed(pt, in, h, wished, q);
                     if (v <= best_v && best_v >= 0) break;
                     if (v > best_v) best_v = v, best = q;

@@ -81,7 +81,7 @@ int distance_run(int argc, char** argv) {
         overrides.emplace_back(kv.substr(0, eq), eq == std::string::npos ? "" : kv.substr(eq + 1));
     }
     hes::set_model(o, argc > 4 ? argv[4] : "vecto", overrides);
-    const int repeats = argc > 5 ? std::atoi(argv[5]) : 50;
+    const int repeats = std::max(1, argc > 5 ? std::atoi(argv[5]) : 50);
     const auto prepared = hes::prepare(v, o);
     double checksum = 0;
     std::size_t steps = 0;

@@ -9,7 +9,8 @@
 //                                                      int preferred_gear, double& v1);
 //
 // The full-load fallback (any driver may call it): first the gear, then the speed in it.
-//   carrying_gear()        the gear that can carry the step's demand over the next seconds;
+//   carrying_gear()        the gear that can carry the step's demand over the next seconds
+//                          (the highest end speed with the engine's inertia left out);
 //   reduce_speed_in_gear() the highest end speed that gear delivers this step.
 // Choosing the gear by the highest end speed reachable in one step instead made a climb near full
 // load hunt between two gears: a downshift's engine speed rise costs a quarter of the lower gear's
@@ -24,28 +25,44 @@
 
 namespace hes {
 
-// The gear for a step the engine cannot deliver: the highest gear, from `current` down, whose
-// engine carries the demand of holding the present speed (or of the wished lower one) with its
-// own inertia left out (the speed change a shift brings is a one-step transient, not what the
-// gear can sustain); if none does, the gear with the most engine power to spare there. Judged
-// at the present speed, not at the unreachable wished one, where the lower gears would over-speed.
-// Gears that over-speed the engine or open the clutch are not candidates. Returns 0 when no gear
-// turns at all.
+// Whether the engine in this point is within its limits with its own inertia left out.
+inline bool within_limits_without_inertia(const OperatingPoint& q, double w_max) {
+    return q.clutch != kClutchOpen && q.engine_speed <= w_max * (1 + 1e-12) &&
+           q.engine_torque - q.p[kEngineInertia] / q.engine_speed <= q.full_load * (1 + 1e-12);
+}
+
+// The gear for a step the engine cannot deliver: the gear that reaches the highest end speed (up
+// to the wished v1) with the engine's own inertia left out -- the speed change a shift brings is a
+// one-step transient, not what the gear can sustain over the next seconds. Ties go to `current`,
+// then to the higher gear. Returns 0 when no gear turns at all.
 inline int carrying_gear(Powertrain& pt, const StepInput& in, double v1, int current, OperatingPoint& q) {
-    constexpr double kCrawlMps = 0.5;  // below it (drive-off) the wished speed is the one to judge at
+    constexpr int kIterations = 30;
     const int n = pt.gears();
     const double w_max = pt.prepared().vehicle->engine.max_speed;
-    const double v_eval = in.v0 < kCrawlMps ? v1 : std::min(v1, in.v0);
     int best = 0;
-    double best_margin = 0;
-    if (current < 1 || current > n) current = n;
-    for (int g = n; g >= 1; --g) {
-        pt.solve_into(q, in.v0, v_eval, in.dt, *in.grade, g);
-        if (q.clutch == kClutchOpen || q.engine_speed > w_max * (1 + 1e-12)) continue;
-        const double margin = q.full_load * q.engine_speed - (q.p_engine - q.p[kEngineInertia]);
-        if (margin >= 0 && g <= current) return g;
-        if (best == 0 || margin > best_margin) best = g, best_margin = margin;
-    }
+    double best_reach = -1;
+    auto ok = [&](double v, int g) {
+        pt.solve_into(q, in.v0, v, in.dt, *in.grade, g);
+        return within_limits_without_inertia(q, w_max);
+    };
+    auto consider = [&](int g) {
+        double reach;
+        if (ok(v1, g)) {
+            reach = v1;
+        } else {  // lo = 0 taken as reachable (braking): what counts is how far up the gear goes
+            double lo = 0, hi = v1;
+            for (int it = 0; it < kIterations; ++it) {
+                const double mid = 0.5 * (lo + hi);
+                if (ok(mid, g)) lo = mid;
+                else hi = mid;
+            }
+            reach = lo;
+        }
+        if (reach > best_reach + 1e-9) best = g, best_reach = reach;
+    };
+    if (current >= 1 && current <= n) consider(current);
+    for (int g = n; g >= 1; --g)
+        if (g != current) consider(g);
     return best;
 }
 

@@ -210,8 +210,7 @@ private:
     bool carries(Powertrain& s, const StepInput& in, double v1, int g, OperatingPoint& q) {
         const double v_eval = in.v0 > 0.5 ? std::min(v1, in.v0) : v1;
         s.solve_into(q, in.v0, v_eval, in.dt, *in.grade, g);
-        return q.clutch != kClutchOpen && q.engine_speed <= e_.max_speed * (1 + 1e-12) &&
-               q.full_load * q.engine_speed - (q.p_engine - q.p[kEngineInertia]) >= 0;
+        return within_limits_without_inertia(q, e_.max_speed);
     }
 
     // A step of traction interruption: gear 0, the wished end speed if the road loads decelerate

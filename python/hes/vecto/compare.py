@@ -138,6 +138,15 @@ def cycle_from_vmod(vmod, source=None) -> dict:
             "road_distance_m": road, "road_altitude_m": altitude, "vmod_lines": lines}
 
 
+def gear_agreement_percent(steps, cycle: dict) -> float:
+    """Share of the time (step durations) our gear equals VECTO's .vmod gear in the same step
+    (gear 0, neutral or at rest, counts like any gear)."""
+    ours = steps["gear"].to_numpy()
+    theirs = np.asarray(cycle["gear"], dtype=float)[:len(ours)]
+    dt = steps["step_duration_s"].to_numpy()
+    return float(100.0 * dt[ours == theirs].sum() / dt.sum()) if dt.sum() > 0 else float("nan")
+
+
 def grade_over_distance(cycle: dict, start_m, end_m) -> np.ndarray:
     """Grade [%] of VECTO's road (cycle_from_vmod) for steps driven from start_m to end_m [m]:
     the altitude change over the distance, as the core takes grade from altitude; a step that
@@ -212,6 +221,7 @@ class RunComparison:
     max_speed_deficit_kmh: dict = field(default_factory=dict)
     road_iterations: dict = field(default_factory=dict)     # simulations of the grade-over-distance fixed point
     road_position_residual_m: dict = field(default_factory=dict)
+    gear_agreement_percent: dict = field(default_factory=dict)  # configuration -> % of time in VECTO's .vmod gear
     steps: dict = field(default_factory=dict, repr=False)   # configuration -> per-step DataFrame
     vmod: object = field(default=None, repr=False)
 
@@ -280,8 +290,10 @@ class Comparison:
             lines.append(f"| {r.vehicle} | {r.mission} | {r.loading} | {r.mass_kg:.0f} | {r.vecto_co2_g_per_km:.2f} | {cells} |")
         lines.append("")
         for c in configs:
+            agreement = np.mean([r.gear_agreement_percent.get(c, np.nan) for r in self.runs])
             lines.append(f"{c}: mean absolute error {self.mean_absolute_error_percent(c):.3f} %, "
-                         f"max {self.max_absolute_error_percent(c):.3f} %, R^2 {self.r_squared(c):.5f}")
+                         f"max {self.max_absolute_error_percent(c):.3f} %, R^2 {self.r_squared(c):.5f}, "
+                         f"in VECTO's gear {agreement:.1f} % of the time")
         lines += ["", "g/km over our own distance driven; VECTO's over its .vsum distance.", "",
                   f"distance [km] and reduced-speed time [s] (steps more than {REDUCED_SPEED_TOLERANCE_KMH} km/h below "
                   "VECTO's trace)", "",
@@ -333,6 +345,7 @@ class Comparison:
                       "distance_km": r.distance_km, "vecto_distance_km": r.vecto_distance_km,
                       "vecto_trace_distance_km": r.vecto_trace_distance_km,
                       "distance_difference_percent": {c: r.distance_difference_percent(c) for c in configs},
+                      "gear_agreement_percent": dict(r.gear_agreement_percent),
                       "reduced_speed_time_s": r.reduced_speed_time_s, "reduced_speed_steps": r.reduced_speed_steps,
                       "core_reduced_speed_steps": r.core_reduced_speed_steps,
                       "max_speed_deficit_kmh": r.max_speed_deficit_kmh,
@@ -496,6 +509,7 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
                 key = f"{column.split(' [')[0]} (vmod) [kWh]"
                 if key in result.vecto_energy_kwh:
                     result.energy_kwh[c][key] = energy[term]
+            result.gear_agreement_percent[c] = gear_agreement_percent(steps, cycle)
             result.steps[c] = steps
         compared.append(result)
     return Comparison(job_path.name, "2.2" if version_22 else "3.0.1", compared, excluded)

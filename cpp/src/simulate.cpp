@@ -81,6 +81,12 @@ inline std::uint64_t bits(double x) {
     return b;
 }
 
+// A strategy that keeps time at rest takes the step's start (VECTO's); the others need not.
+template <class Shift>
+auto at_rest(Shift& s, double t0) -> decltype(s.at_rest(t0), void()) { s.at_rest(t0); }
+template <class Shift>
+void at_rest(Shift& s, ...) { s.at_rest(); }
+
 template <class Shift, class Driver>
 void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driver& driver, bool record_steps, Result& res) {
     const Vehicle& vehicle = *pv.vehicle;
@@ -124,7 +130,7 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         powertrain.begin_step(dt, history);
         if (v <= 0 && v1 <= 0) {
             op = powertrain.standstill();
-            shift.at_rest();
+            at_rest(shift, t0);
         } else {
             shifted = shift.step(powertrain, driver, in, v1, op);
         }

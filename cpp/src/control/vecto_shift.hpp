@@ -36,7 +36,11 @@ public:
     static constexpr double kReserve = 0.2;            // early upshift power reserve
     static constexpr double kClutchGuardNorm = 0.03;   // the clutch slips below this normalised speed
 
-    void at_rest() {
+    // At rest the last-engagement clock follows the time (3.0.1's Gearbox does the same), so the
+    // minimum engaged time after a drive-off counts from the last standstill step (at_rest_at).
+    void at_rest() { at_rest(std::numeric_limits<double>::quiet_NaN()); }
+    void at_rest(double t0) {
+        if (t0 == t0) rest_at_ = t0;
         if (gear_ != 0) last_gear_ = gear_;
         if (next_gear_ != 0) last_gear_ = next_gear_;
         gear_ = next_gear_ = 0;
@@ -75,7 +79,7 @@ public:
                 gear_ = started_ && last_gear_ > 0 ? std::min(last_gear_, sg) : sg;
             }
             started_ = true;
-            engaged_at_ = t0;
+            engaged_at_ = v0 > 0 || rest_at_ != rest_at_ ? t0 : rest_at_;
         }
         started_ = true;
         s.solve_into(op, v0, v1, dt, *in.grade, gear_);
@@ -249,7 +253,10 @@ private:
 
     // Start gear (notes 5.4): a reference drive-off at 2 m/s and 0.6 m/s2 on the grade; from the
     // top down to gear 2 the first gear whose input speed lies between idle and rated, not below
-    // its down line, with the start reserve of the stationary full load; else gear 1.
+    // its down line, with the start reserve of the stationary full load; else gear 1. The input
+    // speed must also pass the clutch guard (normalised speed >= 0.03): a gear whose reference
+    // point still slips the clutch is not a start gear (without it the 40 t would start in 5th at
+    // 569 rpm, 9 rpm above idle; the notes' hand calculation and its vmods give 4th).
     int start_gear(Powertrain& s, const Slope& grade) {
         if (gb_.start_gear > 0) return gb_.start_gear;
         constexpr double v_ref = 2.0, a_ref = 0.6, dt = 1.0;
@@ -260,7 +267,7 @@ private:
         for (int g = gears(); g > 1; --g) {
             s.solve_into(q, v0, v1, dt, grade, g);
             const double w = q.gearbox_input_speed;
-            if (w > e_.rated_speed || w <= e_.idle_speed) continue;
+            if (w > e_.rated_speed || w <= e_.idle_speed || norm(w) < kClutchGuardNorm) continue;
             const double p_fld = e_.full_load_torque(w) * w;
             const double p_req = q.clutch_torque * w + q.p[kAuxiliaries];
             if (!poly_[g - 1].below_down(w, input_torque(q)) && p_fld > 0 && 1 - p_req / p_fld >= gb_.start_torque_reserve) return g;
@@ -295,6 +302,7 @@ private:
     int last_gear_ = 0;  // the last engaged gear (re-engaging after stops)
     bool started_ = false;
     double engage_at_ = 0, engaged_at_ = -std::numeric_limits<double>::infinity();
+    double rest_at_ = std::numeric_limits<double>::quiet_NaN();  // start of the last standstill step
 };
 
 }  // namespace hes

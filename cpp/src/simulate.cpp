@@ -67,7 +67,7 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         powertrain.begin_step(dt, history);
         if (v <= 0 && v1 <= 0) {
             op = powertrain.standstill();
-            shift.at_rest();
+            at_rest(shift, t0);
         } else {
             shifted = shift.step(powertrain, driver, in, v1, op);
         }

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "control/shift_strategy.hpp"
+#include "control/vecto_shift.hpp"
 #include "control/vecto_driver.hpp"
 #include "hes/error.hpp"
 #include "powertrain/step.hpp"
@@ -72,7 +73,7 @@ void run_distance_cycle(const PreparedVehicle& pv, const DistanceCycle& cycle, c
             dt = plan.dt;
             powertrain.begin_step(dt, history);
             op = powertrain.standstill();
-            shift.at_rest();
+            at_rest(shift, t);
             v1 = 0;
         } else {
             dt = 2 * plan.ds / std::max(v + v1, 1e-6);
@@ -88,7 +89,7 @@ void run_distance_cycle(const PreparedVehicle& pv, const DistanceCycle& cycle, c
                 dt = 1.0;
                 powertrain.begin_step(dt, history);
                 op = powertrain.standstill();
-                shift.at_rest();
+                at_rest(shift, t);
             } else {
                 stuck = 0;
                 dt = 2 * plan.ds / (v + v1);
@@ -128,8 +129,13 @@ void run_distance_cycle(const PreparedVehicle& pv, const DistanceCycle& cycle, c
 
 void simulate_distance(const PreparedVehicle& pv, const DistanceCycle& cycle, const AccelerationLimits& limits, bool record_steps,
                        Result& res) {
-    HesShiftRules shift(pv);
-    run_distance_cycle(pv, cycle, limits, shift, record_steps, res);
+    if (pv.options.model.shift_strategy == ShiftStrategyModel::Vecto) {
+        VectoShiftStrategy shift(pv);
+        run_distance_cycle(pv, cycle, limits, shift, record_steps, res);
+    } else {
+        HesShiftRules shift(pv);
+        run_distance_cycle(pv, cycle, limits, shift, record_steps, res);
+    }
 }
 
 Cycle time_trace(const DistanceCycle& d, const AccelerationLimits& limits) {

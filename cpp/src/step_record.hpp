@@ -19,6 +19,12 @@ namespace hes {
 
 namespace {
 
+// A strategy that keeps time at rest takes the step's start (VECTO's); the others need not.
+template <class Shift>
+auto at_rest(Shift& s, double t0) -> decltype(s.at_rest(t0), void()) { s.at_rest(t0); }
+template <class Shift>
+void at_rest(Shift& s, ...) { s.at_rest(); }
+
 inline double whtc_factor(const Engine& e, const Options& o, std::string phase) {
     // Phase names match whatever their case ("Urban", "urban").
     std::transform(phase.begin(), phase.end(), phase.begin(), [](unsigned char c) { return std::tolower(c); });

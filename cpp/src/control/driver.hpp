@@ -1,7 +1,8 @@
 // Drivers: the end speed the vehicle aims at each step, and what it settles for when the
-// powertrain cannot deliver it. One driver today, the time-based trace follower with speed
-// reduction; a distance-based driver with look-ahead is the planned second. The simulation loop
-// is a template over the driver type (no virtual call per step).
+// powertrain cannot deliver it. Here the time-based trace follower with speed reduction; VECTO's
+// distance-based driver with look-ahead is the second (vecto_driver.hpp, its own loop in
+// simulate_distance.cpp). The simulation loops are templates over the strategy (no virtual
+// call per step).
 //
 // A driver provides:
 //   double target(const StepInput&) const;          // the wished end speed (m/s)

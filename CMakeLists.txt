@@ -52,6 +52,7 @@ add_library(hes_core STATIC
   cpp/src/simulate.cpp
   cpp/src/run.cpp
   cpp/src/sha256.cpp
+  cpp/src/text_input.cpp
   cpp/src/lookup/triangulated_map.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_data.cpp)
 add_library(hes::core ALIAS hes_core)

@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
     CLI::App app{"HES heavy-duty vehicle CO2 simulator: one run of a vehicle over a driving cycle", "hes_cli run"};
     hes::RunRequest rq;
     std::string out_dir;
-    bool no_steps = false, quiet = false;
+    bool no_steps = false, quiet = false, strict = false;
     double payload_fraction = 0, passengers = 0;  // used only when given (hes::check_loading checks them)
     std::string vehicle_path, cycle_path;
     std::string model = "paper";
@@ -55,13 +55,15 @@ int main(int argc, char** argv) {
     app.add_option("--whtc-weights", whtc_weights_deprecated, "")->expected(3)->group("");  // old name, deprecated
     app.add_flag("--no-steps", no_steps, "summary only: do not record or write the per-step table");
     app.add_flag("--quiet", quiet, "do not print the summary");
+    app.add_flag("--strict", strict,
+                 "treat warnings (suspicious but valid input, docs/robustness.md) as errors: exit 2, nothing written");
     app.add_flag_callback("--version", [] { std::printf("hes %s\n", hes::version()); std::exit(flush_stdout()); }, "print the version");
     try {
         app.parse(args);
     } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        std::fprintf(stderr, "hes_cli: error: %s\n", e.what());
+        std::fprintf(stderr, "hes_cli: error: %s\n", hes::printable(e.what()).c_str());
         return 2;
     }
     try {
@@ -85,7 +87,9 @@ int main(int argc, char** argv) {
         }
         if (!whtc_weights.empty()) hes::set_whtc_weights(rq.options, whtc_weights[0], whtc_weights[1], whtc_weights[2]);
 
-        const hes::RunOutput out = hes::run(rq);
+        rq.strict = strict;
+        const hes::RunOutput out = hes::run(rq);  // with --strict, a warning is an InputError here
+        for (const std::string& w : out.warnings) std::fprintf(stderr, "hes_cli: warning: %s\n", w.c_str());
         if (!out_dir.empty()) hes::write_outputs(out_dir, out);
         if (!quiet) std::fputs(hes::summary_text(out).c_str(), stdout);
         return flush_stdout();
@@ -99,7 +103,8 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "hes_cli: internal error: %s\n", e.what());
         return 3;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "hes_cli: internal error: %s (a bug: please report it with the inputs)\n", e.what());
+        std::fprintf(stderr, "hes_cli: internal error: %s (a bug: please report it with the inputs)\n",
+                     hes::printable(e.what()).c_str());
         return 3;
     }
     return 0;

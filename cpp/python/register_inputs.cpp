@@ -28,12 +28,26 @@ nlohmann::json to_json(const py::handle& o, const std::string& path) {
         if (overflow) return o.cast<double>();
         return v;
     }
-    if (PyUnicode_Check(o.ptr())) return o.cast<std::string>();
+    if (PyUnicode_Check(o.ptr())) {
+        Py_ssize_t size = 0;
+        const char* utf8 = PyUnicode_AsUTF8AndSize(o.ptr(), &size);
+        if (!utf8) {  // a lone surrogate (a file name's undecodable byte): not text
+            PyErr_Clear();
+            throw hes::InputError(path.empty() ? "vehicle" : path, "is not valid Unicode text (a lone surrogate)");
+        }
+        return std::string(utf8, static_cast<std::size_t>(size));
+    }
     if (PyDict_Check(o.ptr())) {
         nlohmann::json j = nlohmann::json::object();
         for (const auto& item : py::reinterpret_borrow<py::dict>(o)) {
             if (!PyUnicode_Check(item.first.ptr())) throw hes::InputError(path.empty() ? "vehicle" : path, "keys must be strings");
-            const std::string key = item.first.cast<std::string>();
+            Py_ssize_t size = 0;
+            const char* utf8 = PyUnicode_AsUTF8AndSize(item.first.ptr(), &size);
+            if (!utf8) {
+                PyErr_Clear();
+                throw hes::InputError(path.empty() ? "vehicle" : path, "a key is not valid Unicode text (a lone surrogate)");
+            }
+            const std::string key(utf8, static_cast<std::size_t>(size));
             j[key] = to_json(item.second, path.empty() ? key : path + "." + key);
         }
         return j;

@@ -30,6 +30,7 @@ void register_run(py::module_& m) {
                                    return a;
                                })
         .def_readonly("phase_names", &hes::RunOutput::phase_names)
+        .def_readonly("warnings", &hes::RunOutput::warnings)
         .def_property_readonly("step_columns", [](const hes::RunOutput&) { return py::module_::import("hes._core").attr("STEP_COLUMNS"); });
 
     m.def(
@@ -47,6 +48,9 @@ void register_run(py::module_& m) {
         py::arg("passengers") = py::none(), py::arg("record_steps") = true,
         py::arg("whtc_weights_outside_phases") = std::make_tuple(1.0 / 3, 1.0 / 3, 1.0 / 3), py::arg("model") = "paper",
         py::arg("model_options") = ModelOverrides{});
+    m.def("check_strict", &hes::check_strict, py::arg("output"),
+          "strict=True / --strict: hes.InputError for the first warning of a run (docs/robustness.md).");
+    m.attr("MAX_INPUT_BYTES") = py::int_(hes::kMaxInputBytes);
     m.def(
         "check_loading",
         [](std::optional<double> payload_fraction, std::optional<double> passengers) {

@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <charconv>
 #include <cstdlib>
 #include <sstream>
 
@@ -14,6 +15,38 @@ namespace {
 
 constexpr double kMaxSpeedKmh = 200.0;
 constexpr double kMaxGradePercent = 40.0;
+// The cycle format's other ranges (docs/cycle-format.md): a trace lasts at most 1e7 s (116
+// days) from a start in [0, 1e7] s, with steps of 0.01 s (100 Hz) to 3600 s; altitudes lie
+// between the Dead Sea shore and above any road (-500 .. 9000 m); a phase label is at most 100
+// bytes of printable text.
+constexpr double kMaxTimeS = 1e7;
+constexpr double kMinStepS = 0.01, kMaxStepS = 3600.0;
+constexpr double kMinAltitudeM = -500.0, kMaxAltitudeM = 9000.0;
+constexpr std::size_t kMaxPhaseLabelBytes = 100;
+constexpr std::size_t kMaxNumberChars = 40;
+
+std::string shortest(double x) { return number_text(x); }
+
+// A decimal number: [+-] digits [. digits] [e|E [+-] digits], at least one digit before the
+// exponent. Hexadecimal (0x1A), "inf", "nan" and the like are not numbers in a cycle file.
+bool is_decimal(const std::string& s) {
+    std::size_t i = 0, n = s.size(), digits = 0;
+    if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+    while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
+    if (i < n && s[i] == '.') {
+        ++i;
+        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
+    }
+    if (digits == 0) return false;
+    if (i < n && (s[i] == 'e' || s[i] == 'E')) {
+        ++i;
+        if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+        std::size_t e = 0;
+        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++e;
+        if (e == 0) return false;
+    }
+    return i == n;
+}
 
 std::string trim(const std::string& s) {
     const auto b = s.find_first_not_of(" \t\r");
@@ -66,8 +99,8 @@ std::string column_name(const std::string& cell, const std::string& source, cons
 Cycle build_cycle(const CycleColumns& c, const std::string& source) {
     const std::size_t n = c.time_s.size();
     auto err = [&](const std::string& column, const std::string& reason) { return InputError(source + "." + column, reason); };
-    if (n < 2) throw err("time_s", "needs at least 2 samples, has " + std::to_string(n));
-    if (c.speed_kmh.size() != n) throw err("speed_kmh", "has " + std::to_string(c.speed_kmh.size()) + " values, time_s has " + std::to_string(n));
+    if (n < 2) throw err("time_s", "needs at least 2 samples, has " + number_text(n));
+    if (c.speed_kmh.size() != n) throw err("speed_kmh", "has " + number_text(c.speed_kmh.size()) + " values, time_s has " + number_text(n));
     if (!c.grade_percent.empty() && !c.altitude_m.empty()) throw err("altitude_m", "give grade_percent or altitude_m, not both");
     if (!c.grade_percent.empty() && c.grade_percent.size() != n) throw err("grade_percent", "length differs from time_s");
     if (!c.altitude_m.empty() && c.altitude_m.size() != n) throw err("altitude_m", "length differs from time_s");
@@ -80,20 +113,29 @@ Cycle build_cycle(const CycleColumns& c, const std::string& source) {
     cy.grade.assign(n, 0.0);
     cy.phase.assign(n, -1);
     for (std::size_t i = 0; i < n; ++i) {
-        const std::string row = ", row " + std::to_string(i + 1);
+        const std::string row = ", row " + number_text(i + 1);
         if (!std::isfinite(c.time_s[i])) throw err("time_s", "not finite" + row);
+        if (!(c.time_s[i] >= 0 && c.time_s[i] <= kMaxTimeS))
+            throw err("time_s", "must lie in [0, " + shortest(kMaxTimeS) + "] s, got " + shortest(c.time_s[i]) + row);
         if (i > 0 && !(c.time_s[i] > c.time_s[i - 1])) throw err("time_s", "must increase strictly" + row);
+        if (i > 0 && !(c.time_s[i] - c.time_s[i - 1] >= kMinStepS * (1 - 1e-9) && c.time_s[i] - c.time_s[i - 1] <= kMaxStepS))
+            throw err("time_s", "steps must last " + shortest(kMinStepS) + " to " + shortest(kMaxStepS) + " s, got " +
+                                    shortest(c.time_s[i] - c.time_s[i - 1]) + " s" + row);
         const double v = c.speed_kmh[i];
-        if (!std::isfinite(v) || v < 0 || v > kMaxSpeedKmh)
-            throw err("speed_kmh", "must be finite and within [0, " + std::to_string(int(kMaxSpeedKmh)) + "]" + row);
+        if (!(v >= 0 && v <= kMaxSpeedKmh))
+            throw err("speed_kmh", "must lie in [0, " + shortest(kMaxSpeedKmh) + "] km/h, got " + shortest(v) + row);
         cy.speed_mps[i] = v / 3.6;
         if (!c.grade_percent.empty()) {
             const double g = c.grade_percent[i];
-            if (!std::isfinite(g) || std::abs(g) > kMaxGradePercent)
-                throw err("grade_percent", "must be finite and within +-" + std::to_string(int(kMaxGradePercent)) + row);
+            if (!(std::abs(g) <= kMaxGradePercent))
+                throw err("grade_percent", "must lie in [-" + shortest(kMaxGradePercent) + ", " + shortest(kMaxGradePercent) +
+                                               "] %, got " + shortest(g) + row);
             cy.grade[i] = g / 100.0;
         }
         if (!c.altitude_m.empty() && !std::isfinite(c.altitude_m[i])) throw err("altitude_m", "not finite" + row);
+        if (!c.altitude_m.empty() && !(c.altitude_m[i] >= kMinAltitudeM && c.altitude_m[i] <= kMaxAltitudeM))
+            throw err("altitude_m", "must lie in [" + shortest(kMinAltitudeM) + ", " + shortest(kMaxAltitudeM) + "] m, got " +
+                                        shortest(c.altitude_m[i]) + row);
         if (!c.gear.empty()) {
             const double g = c.gear[i];
             if (!(g >= 0 && g <= 32 && g == std::floor(g))) throw err("gear", "must be a whole number in [0, 32]" + row);
@@ -102,6 +144,10 @@ Cycle build_cycle(const CycleColumns& c, const std::string& source) {
         if (!c.phase.empty()) {
             const std::string& p = c.phase[i];
             if (p.empty()) throw err("phase", "empty label" + row);
+            if (p.size() > kMaxPhaseLabelBytes)
+                throw err("phase", "label longer than " + number_text(kMaxPhaseLabelBytes) + " bytes" + row);
+            for (unsigned char ch : p)
+                if (ch < 0x20 || ch == 0x7F) throw err("phase", "label holds a control character" + row);
             int idx = -1;
             for (std::size_t k = 0; k < cy.phase_names.size(); ++k)
                 if (cy.phase_names[k] == p) idx = static_cast<int>(k);
@@ -120,8 +166,8 @@ Cycle build_cycle(const CycleColumns& c, const std::string& source) {
             const double ds = 0.5 * (cy.speed_mps[i] + cy.speed_mps[i + 1]) * (c.time_s[i + 1] - c.time_s[i]);
             const double g = ds > 1e-9 ? (c.altitude_m[i + 1] - c.altitude_m[i]) / ds : 0.0;
             if (std::abs(g) * 100 > kMaxGradePercent)
-                throw err("altitude_m", "implies a grade of " + std::to_string(g * 100) + " % between rows " +
-                                            std::to_string(i + 1) + " and " + std::to_string(i + 2) +
+                throw err("altitude_m", "implies a grade of " + number_text(g * 100) + " % between rows " +
+                                            number_text(i + 1) + " and " + number_text(i + 2) +
                                             " (smooth a measured altitude: hes certify --real-road, hes.cycles.real_road_cycle)");
             cy.grade[i] = g;
         }
@@ -131,6 +177,9 @@ Cycle build_cycle(const CycleColumns& c, const std::string& source) {
 }
 
 Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
+    if (text.size() > kMaxInputBytes)
+        throw InputError(source + " file", "larger than the input limit of " + number_text(kMaxInputBytes >> 20) + " MiB");
+    check_utf8_text(text, source + " file");
     std::istringstream in(text);
     std::string line;
     std::vector<std::string> header;
@@ -144,7 +193,7 @@ Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
         if (hash != std::string::npos) line = line.substr(0, hash);
         if (trim(line).empty()) continue;
         auto cells = split(line);
-        const std::string at = ", line " + std::to_string(line_no);
+        const std::string at = ", line " + number_text(line_no);
         if (header.empty()) {
             header = cells;
             for (std::size_t k = 0; k < header.size(); ++k) {
@@ -163,15 +212,19 @@ Cycle parse_cycle_csv(const std::string& text, const std::string& source) {
             continue;
         }
         if (cells.size() != header.size())
-            throw InputError(source, "row has " + std::to_string(cells.size()) + " fields, header has " +
-                                         std::to_string(header.size()) + at);
+            throw InputError(source, "row has " + number_text(cells.size()) + " fields, header has " +
+                                         number_text(header.size()) + at);
         auto num = [&](int col) {
             const std::string& s = cells[col];
+            const std::string field = source + "." + header[col];
+            if (s.size() > kMaxNumberChars)
+                throw InputError(field, "not a number: a cell of " + number_text(s.size()) + " characters" + at);
+            if (!is_decimal(s)) throw InputError(field, "not a decimal number: \"" + s + "\"" + at);
             char* end = nullptr;
             errno = 0;
             const double v = std::strtod(s.c_str(), &end);
-            if (s.empty() || end != s.c_str() + s.size() || errno == ERANGE)
-                throw InputError(source + "." + header[col], "not a number: \"" + s + "\"" + at);
+            if (errno == ERANGE && !(std::abs(v) < 1))  // overflow; an underflow reads as the nearest double
+                throw InputError(field, "number out of range: \"" + s + "\"" + at);
             return v;
         };
         c.time_s.push_back(num(col_t));

@@ -50,7 +50,7 @@ double rolling_resistance(const Vehicle& v, const ModelOptions& o, double mass_k
 
 void check_range(double v, const std::string& field, double lo, double hi) {
     if (!(v >= lo && v <= hi))
-        throw InputError(field, "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
+        throw InputError(field, "must lie in [" + number_text(lo) + ", " + number_text(hi) + "], got " + number_text(v));
 }
 
 // The final drive rebuilt with another ratio, as the vehicle file with that ratio would give it.
@@ -70,8 +70,7 @@ void check_variant(const Variant& x) {
     if (x.cda_m2 != 0) check_range(x.cda_m2, "cda_m2", 0.1, 30.0);
     if (x.rolling_resistance_coefficient != 0)
         check_range(x.rolling_resistance_coefficient, "rolling_resistance_coefficient", 1e-4, 0.1);
-    if (x.final_drive_ratio != 0 && !(x.final_drive_ratio > 0 && std::isfinite(x.final_drive_ratio)))
-        throw InputError("final_drive_ratio", "must be positive");
+    if (x.final_drive_ratio != 0) check_range(x.final_drive_ratio, "final_drive_ratio", 0.1, 50.0);  // the file's rule
 }
 
 }  // namespace

@@ -137,6 +137,107 @@ void summary_column_names(bool total, const std::string& prefix, std::vector<std
     });
 }
 
+std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Result& r) {
+    std::vector<std::string> w = v.warnings;
+    char buf[512];
+    const Summary& s = r.total;
+    // Imposed gears: the engine speed the gear and the trace's speed ask, beyond the full-load curve.
+    if (!c.gear.empty()) {
+        std::size_t above = 0, worst_row = 0;
+        double worst_rpm = 0, worst_kmh = 0;
+        int worst_gear = 0;
+        const double fd = v.final_drive.ratio();
+        for (std::size_t k = 0; k + 1 < c.samples(); ++k) {
+            const int g = c.gear[k];
+            if (g <= 0 || g > static_cast<int>(v.gearbox.gears.size())) continue;
+            const double speed = std::max(c.speed_mps[k], c.speed_mps[k + 1]);
+            const double n = speed / v.wheel_radius_m * fd * v.gearbox.gears[g - 1].ratio();
+            if (n > v.engine.max_speed * (1 + 1e-9)) {
+                ++above;
+                if (n > worst_rpm * kRpmToRadps) worst_rpm = n * kRadpsToRpm, worst_kmh = speed * 3.6, worst_gear = g, worst_row = k + 1;
+            }
+        }
+        if (above) {
+            std::snprintf(buf, sizeof buf,
+                          "cycle.gear: the imposed gears turn the engine beyond its full-load curve (%.0f rpm) in %zu steps, "
+                          "worst gear %d at %.1f km/h: %.0f rpm, row %zu",
+                          v.engine.max_speed * kRadpsToRpm, above, worst_gear, worst_kmh, worst_rpm, worst_row);
+            w.push_back(buf);
+        }
+        if (s.full_load_exceeded_steps > 0) {
+            std::snprintf(buf, sizeof buf,
+                          "cycle.gear: in %d steps the engine cannot deliver what the imposed gear and the trace ask (kept as "
+                          "imposed: the fuel there is extrapolated beyond full load)",
+                          s.full_load_exceeded_steps);
+            w.push_back(buf);
+        }
+        const double unpaid = -s.energy_kwh[kTractionShortfall];  // the ledger books traction from nowhere as negative
+        if (unpaid > 1e-3) {
+            std::snprintf(buf, sizeof buf,
+                          "cycle.gear: neutral while the trace needs traction: %.3g kWh the engine never delivered "
+                          "(energy_kwh.traction_shortfall), so the fuel and CO2 are too low",
+                          unpaid);
+            w.push_back(buf);
+        }
+    }
+    // Motion: the trace's own distance against the simulated one.
+    double trace_m = 0;
+    for (std::size_t k = 0; k + 1 < c.samples(); ++k)
+        trace_m += 0.5 * (c.speed_mps[k] + c.speed_mps[k + 1]) * (c.time_s[k + 1] - c.time_s[k]);
+    const double hours = s.duration_s / 3600.0;
+    if (trace_m <= 0) {
+        std::snprintf(buf, sizeof buf,
+                      "cycle.speed_kmh: the trace never moves: no per-km figures; %.4g g CO2 in %.4g s (%.4g g/h)", s.co2_g,
+                      s.duration_s, hours > 0 ? s.co2_g / hours : 0.0);
+        w.push_back(buf);
+    } else if (s.distance_km * 1e3 < 0.5 * trace_m) {
+        std::snprintf(buf, sizeof buf,
+                      "cycle.speed_kmh: the vehicle covered %.4g km of the trace's %.4g km (it could not follow for %.4g s: "
+                      "too steep, too heavy or too weak?); per-km figures describe another trip",
+                      s.distance_km, trace_m * 1e-3, s.reduced_speed_time_s);
+        w.push_back(buf);
+    }
+    // Altitude noise: the climb step by step against the climb over stretches of 100 m or more.
+    if (c.grade_from_altitude) {
+        double climb_steps = 0, climb_stretches = 0, stretch_m = 0, stretch_rise = 0;
+        for (std::size_t k = 0; k + 1 < c.samples(); ++k) {
+            const double ds = 0.5 * (c.speed_mps[k] + c.speed_mps[k + 1]) * (c.time_s[k + 1] - c.time_s[k]);
+            const double rise = c.grade[k] * ds;
+            climb_steps += std::max(rise, 0.0);
+            stretch_m += ds, stretch_rise += rise;
+            if (stretch_m >= 100.0 || k + 2 == c.samples()) {
+                climb_stretches += std::max(stretch_rise, 0.0);
+                stretch_m = stretch_rise = 0;
+            }
+        }
+        if (climb_steps > 1.5 * climb_stretches + 10.0) {
+            std::snprintf(buf, sizeof buf,
+                          "cycle.altitude_m: the altitude climbs %.0f m step by step but %.0f m over 100 m stretches: "
+                          "measurement noise inflates the grade energy (smooth it: hes certify --real-road, "
+                          "hes.cycles.real_road_cycle)",
+                          climb_steps, climb_stretches);
+            w.push_back(buf);
+        }
+    }
+    if (s.fuel_map_outside_steps > 0) {
+        std::snprintf(buf, sizeof buf, "engine.fuel_map: %d steps outside the fuel map (the bilinear value was used)",
+                      s.fuel_map_outside_steps);
+        w.push_back(buf);
+    }
+    return w;
+}
+
+void check_strict(const RunOutput& out) {
+    if (out.warnings.empty()) return;
+    const std::string& first = out.warnings.front();
+    const auto colon = first.find(": ");
+    std::string more;
+    if (out.warnings.size() > 1)
+        more = " (and " + std::to_string(out.warnings.size() - 1) + " more warning" + (out.warnings.size() > 2 ? "s)" : ")");
+    if (colon == std::string::npos) throw InputError("warnings", first + more + " [strict]");
+    throw InputError(first.substr(0, colon), first.substr(colon + 2) + more + " [strict]");
+}
+
 RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecord> inputs, const LoadingOverride& loading,
                      const Options& options) {
     apply_loading(vehicle, loading);
@@ -146,6 +247,7 @@ RunOutput run_loaded(Vehicle vehicle, const Cycle& cycle, std::vector<InputRecor
     out.phase_names = cycle.phase_names;
     out.inputs = std::move(inputs);
     check_finite(out);
+    out.warnings = run_warnings(out.vehicle, cycle, out.result);
     return out;
 }
 
@@ -164,6 +266,7 @@ RunOutput run_prepared(const PreparedVehicle& prepared, const Cycle& cycle, std:
     out.phase_names = cycle.phase_names;
     out.inputs = std::move(inputs);
     check_finite(out);
+    out.warnings = run_warnings(out.vehicle, cycle, out.result);
     return out;
 }
 
@@ -181,6 +284,7 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
         o.phase_names = cycles[c]->phase_names;
         o.inputs = {vehicle_input, cycle_inputs[c]};
         check_finite(o);
+        o.warnings = run_warnings(o.vehicle, *cycles[c], o.result);
         out[i] = summary_json(o);
     }
     return out;
@@ -248,7 +352,9 @@ RunOutput run(const RunRequest& rq) {
                       sha256_hex(cycle_text)});
     Vehicle vehicle = load_vehicle_json(vehicle_text);
     const Cycle cycle = parse_cycle_csv(cycle_text, "cycle");
-    return run_loaded(std::move(vehicle), cycle, std::move(inputs), rq.loading, rq.options);
+    RunOutput out = run_loaded(std::move(vehicle), cycle, std::move(inputs), rq.loading, rq.options);
+    if (rq.strict) check_strict(out);
+    return out;
 }
 
 std::string summary_json(const RunOutput& out) {
@@ -292,7 +398,9 @@ std::string summary_json(const RunOutput& out) {
     json phases = json::object();
     for (const auto& p : r.phases) phases[p.phase] = summary_object(p, out);
     j["phases"] = phases;
-    return j.dump(2) + "\n";
+    j["warnings"] = out.warnings;
+    // A recorded path that is not UTF-8 (a file name's bytes) is written with U+FFFD, not refused.
+    return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
 std::string steps_csv(const RunOutput& out) {
@@ -394,18 +502,25 @@ std::string summary_text(const RunOutput& out) {
     char buf[1024];
     std::string text;
     std::snprintf(buf, sizeof buf, "HES %s  vehicle: %s  (%s, %s, %.0f kg incl. %.0f kg payload)\n", version(),
-                  out.vehicle.name.c_str(), to_string(out.vehicle.category), to_string(out.vehicle.engine.fuel),
+                  printable(out.vehicle.name, 200).c_str(), to_string(out.vehicle.category), to_string(out.vehicle.engine.fuel),
                   out.vehicle.mass_kg, out.vehicle.payload_kg);
     text += buf;
     for (const auto& in : out.inputs) {
-        std::snprintf(buf, sizeof buf, "  %-7s %s  sha256 %.16s...\n", in.role.c_str(), in.source.c_str(), in.sha256.c_str());
+        std::snprintf(buf, sizeof buf, "  %-7s %s  sha256 %.16s...\n", in.role.c_str(), printable(in.source, 400).c_str(), in.sha256.c_str());
         text += buf;
     }
     auto line = [&](const Summary& p, const char* label) {
         const double d = p.distance_km;
-        std::snprintf(buf, sizeof buf, "  %-9s %8.1f s %8.3f km %6.1f km/h  fuel %7.2f g/km  CO2 %7.2f g/km  reduced-speed %5.1f s\n",
-                      label, p.duration_s, d, p.mean_speed_kmh, d > 0 ? p.fuel_g / d : 0.0, d > 0 ? p.co2_g / d : 0.0,
-                      p.reduced_speed_time_s);
+        if (d > 0) {
+            std::snprintf(buf, sizeof buf,
+                          "  %-9s %8.1f s %8.3f km %6.1f km/h  fuel %7.2f g/km  CO2 %7.2f g/km  reduced-speed %5.1f s\n", label,
+                          p.duration_s, d, p.mean_speed_kmh, p.fuel_g / d, p.co2_g / d, p.reduced_speed_time_s);
+        } else {  // no distance: per-km figures do not exist; the grams per hour do
+            const double h = p.duration_s / 3600.0;
+            std::snprintf(buf, sizeof buf,
+                          "  %-9s %8.1f s %8.3f km (does not move)  fuel %7.2f g/h  CO2 %7.2f g/h  (%.2f g CO2)\n", label,
+                          p.duration_s, d, h > 0 ? p.fuel_g / h : 0.0, h > 0 ? p.co2_g / h : 0.0, p.co2_g);
+        }
         text += buf;
     };
     line(s, "cycle");
@@ -418,6 +533,11 @@ std::string summary_text(const RunOutput& out) {
     std::snprintf(buf, sizeof buf, "  engine %.3f kWh (positive %.3f), ledger residual %.3g kWh\n", s.engine_kwh,
                   s.engine_positive_kwh, s.ledger_residual_kwh());
     text += buf;
+    if (!out.warnings.empty()) {
+        std::snprintf(buf, sizeof buf, "  %zu warning%s (on standard error and in summary.json)\n", out.warnings.size(),
+                      out.warnings.size() == 1 ? "" : "s");
+        text += buf;
+    }
     return text;
 }
 

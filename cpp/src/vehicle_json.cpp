@@ -2,6 +2,7 @@
 // vehicle input is checked; Python and both command lines come through here.
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <initializer_list>
 #include <limits>
@@ -21,6 +22,18 @@ using json = nlohmann::json;
 namespace {
 
 constexpr int kFormatVersion = 1;
+
+// Physical ranges of the vehicle file's numbers (docs/vehicle-format.md): wide enough for any road
+// vehicle, narrow enough that no product of them overflows a double in the simulation.
+constexpr double kMaxMassKg = 200000.0;             // 200 t: road trains included
+constexpr double kMaxShaftSpeedRpm = 10000.0;       // engine, gearbox and retarder shafts
+constexpr double kMaxEngineTorqueNm = 20000.0;      // crankshaft (the largest truck engines: ~3,500 Nm)
+constexpr double kMaxDrivelineTorqueNm = 1e6;       // gear and axle input torques (engine torque x ratios)
+constexpr double kMaxFuelGPerH = 1e6;               // 1 t/h: a 4 MW engine
+constexpr double kMinRatio = 0.1, kMaxRatio = 50.0;  // a gear, the final drive, the retarder's step-up
+constexpr double kMinEfficiency = 0.5;              // a gear or axle stage losing more than half is no driveline
+
+std::string shortest(double x) { return number_text(x); }
 
 std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
 
@@ -56,14 +69,22 @@ double number_or(const json& parent, const std::string& path, const char* key, d
 
 double positive(const json& parent, const std::string& path, const char* key) {
     const double v = number(parent, path, key);
-    if (!(v > 0)) throw InputError(join(path, key), "must be positive, got " + std::to_string(v));
+    if (!(v > 0)) throw InputError(join(path, key), "must be positive, got " + shortest(v));
     return v;
 }
 
 void check_range(double v, const std::string& p, double lo, double hi) {
-    if (!(v >= lo && v <= hi))
-        throw InputError(p, "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                                std::to_string(v));
+    if (!(v >= lo && v <= hi)) throw InputError(p, "must lie in [" + shortest(lo) + ", " + shortest(hi) + "], got " + shortest(v));
+}
+
+// A number within the field's physical range (docs/vehicle-format.md states each range).
+double bounded(const json& parent, const std::string& path, const char* key, double lo, double hi) {
+    const double v = number(parent, path, key);
+    check_range(v, join(path, key), lo, hi);
+    return v;
+}
+double bounded_or(const json& parent, const std::string& path, const char* key, double lo, double hi, double fallback) {
+    return parent.contains(key) ? bounded(parent, path, key, lo, hi) : fallback;
 }
 
 std::string text(const json& parent, const std::string& path, const char* key) {
@@ -74,7 +95,9 @@ std::string text(const json& parent, const std::string& path, const char* key) {
     return j.get<std::string>();
 }
 
-std::vector<double> numbers(const json& parent, const std::string& path, const char* key, double scale = 1.0) {
+std::vector<double> numbers(const json& parent, const std::string& path, const char* key, double scale = 1.0,
+                            double lo = -std::numeric_limits<double>::infinity(),
+                            double hi = std::numeric_limits<double>::infinity()) {
     const std::string p = join(path, key);
     if (!parent.contains(key)) throw InputError(p, "missing");
     const json& j = parent.at(key);
@@ -82,12 +105,20 @@ std::vector<double> numbers(const json& parent, const std::string& path, const c
     std::vector<double> out;
     out.reserve(j.size());
     for (std::size_t i = 0; i < j.size(); ++i) {
-        if (!j[i].is_number()) throw InputError(p, "must be an array of numbers, item " + std::to_string(i));
+        if (!j[i].is_number()) throw InputError(p, "must be an array of numbers, item " + number_text(i));
         const double v = j[i].get<double>();
-        if (!std::isfinite(v)) throw InputError(p, "value is not finite, item " + std::to_string(i));
+        if (!std::isfinite(v)) throw InputError(p, "value is not finite, item " + number_text(i));
+        if (!(v >= lo && v <= hi))
+            throw InputError(p, "must lie in [" + shortest(lo) + ", " + shortest(hi) + "], got " + shortest(v) + " at item " +
+                                    number_text(i));
         out.push_back(v * scale);
     }
     return out;
+}
+
+// An optional free-text field (a component's model name): a string when given.
+void optional_text(const json& j, const std::string& path, const char* key) {
+    if (j.contains(key) && !j.at(key).is_string()) throw InputError(join(path, key), "must be a string");
 }
 
 // Maximum of T(w)*w over a piecewise-linear full-load curve, exactly (vertices and the interior
@@ -126,32 +157,31 @@ GearStage parse_stage(const json& j, const std::string& path, double ratio, doub
     const bool has_map = j.contains("loss_map");
     if (has_eff == has_map) throw InputError(path, "give exactly one of efficiency or loss_map");
     if (has_eff) {
-        const double eff = number(j, path, "efficiency");
-        if (!(eff > 0 && eff <= 1)) throw InputError(join(path, "efficiency"), "must lie in (0, 1], got " + std::to_string(eff));
+        const double eff = bounded(j, path, "efficiency", kMinEfficiency, 1.0);
         return GearStage::with_efficiency(ratio, eff);
     }
     const std::string mp = join(path, "loss_map");
     const json& m = object(j, path, "loss_map");
     check_keys(m, mp, {"input_speed_rpm", "input_torque_nm", "torque_loss_nm", "coverage"});
     const bool partial = partial_coverage(m, mp);
-    const auto speed = numbers(m, mp, "input_speed_rpm", kRpmToRadps);
-    const auto torque = numbers(m, mp, "input_torque_nm");
-    const auto loss = numbers(m, mp, "torque_loss_nm");
+    const auto speed = numbers(m, mp, "input_speed_rpm", kRpmToRadps, 0.0, kMaxShaftSpeedRpm);
+    const auto torque = numbers(m, mp, "input_torque_nm", 1.0, -kMaxDrivelineTorqueNm, kMaxDrivelineTorqueNm);
+    const auto loss = numbers(m, mp, "torque_loss_nm", 1.0, -kMaxDrivelineTorqueNm, kMaxDrivelineTorqueNm);
     for (std::size_t i = 0; i < loss.size(); ++i)
-        if (loss[i] < 0) throw InputError(join(mp, "torque_loss_nm"), "must not be negative, item " + std::to_string(i));
+        if (loss[i] < 0) throw InputError(join(mp, "torque_loss_nm"), "must not be negative, item " + number_text(i));
     for (std::size_t i = 0; i < speed.size(); ++i)
-        if (speed[i] < 0) throw InputError(join(mp, "input_speed_rpm"), "must not be negative, item " + std::to_string(i));
+        if (speed[i] < 0) throw InputError(join(mp, "input_speed_rpm"), "must not be negative, item " + number_text(i));
     GearStage stage = GearStage::with_loss_map(ratio, speed, torque, loss, mp);
     const RowMap& map = stage.loss_map();
     for (std::size_t r = 0; r < map.rows(); ++r) {
         const double lo = map.x()[map.row_begin(r)];
         const double hi = map.x()[map.row_begin(r) + map.row_size(r) - 1];
-        const std::string row = " at " + std::to_string(map.row_s(r) / kRpmToRadps) + " rpm";
+        const std::string row = " at " + number_text(map.row_s(r) / kRpmToRadps) + " rpm";
         if (!partial && (lo > min_input_torque + 1e-6 || hi < max_input_torque - 1e-6))
             throw InputError(join(mp, "input_torque_nm"),
-                             "must cover the driveline torque range [" + std::to_string(min_input_torque) + ", " +
-                                 std::to_string(max_input_torque) + "] Nm" + row + ", covers [" + std::to_string(lo) +
-                                 ", " + std::to_string(hi) + "]");
+                             "must cover the driveline torque range [" + number_text(min_input_torque) + ", " +
+                                 number_text(max_input_torque) + "] Nm" + row + ", covers [" + number_text(lo) +
+                                 ", " + number_text(hi) + "]");
     }
     return stage;
 }
@@ -159,30 +189,30 @@ GearStage parse_stage(const json& j, const std::string& path, double ratio, doub
 Engine parse_engine(const json& j, const std::string& path) {
     check_keys(j, path, {"fuel", "displacement_cm3", "idle_speed_rpm", "inertia_kgm2", "full_load_curve", "fuel_map",
                          "whtc_correction", "model_name"});
+    optional_text(j, path, "model_name");
     Engine e;
     const std::string fuel = text(j, path, "fuel");
     if (fuel == "diesel") e.fuel = FuelType::Diesel, e.co2_per_fuel = kCo2PerDiesel;
     else if (fuel == "cng") e.fuel = FuelType::Cng, e.co2_per_fuel = kCo2PerCng;
     else throw InputError(join(path, "fuel"), "must be \"diesel\" or \"cng\", got \"" + fuel + "\"");
-    e.displacement_m3 = positive(j, path, "displacement_cm3") * 1e-6;
-    e.idle_speed = positive(j, path, "idle_speed_rpm") * kRpmToRadps;
+    e.displacement_m3 = bounded(j, path, "displacement_cm3", 100.0, 50000.0) * 1e-6;
+    e.idle_speed = bounded(j, path, "idle_speed_rpm", 200.0, 2000.0) * kRpmToRadps;
     // Default inertia: VECTO's declaration rule (1.3 + 0.41 + 0.27 V[l] kg m2), since the
     // displacement table of the paper (Supplementary Table A.5) is not published with it.
-    e.inertia_kgm2 = number_or(j, path, "inertia_kgm2", 1.3 + 0.41 + 0.27 * e.displacement_m3 * 1e3);
-    if (e.inertia_kgm2 < 0) throw InputError(join(path, "inertia_kgm2"), "must not be negative");
+    e.inertia_kgm2 = bounded_or(j, path, "inertia_kgm2", 0.0, 100.0, 1.3 + 0.41 + 0.27 * e.displacement_m3 * 1e3);
 
     const std::string fp = join(path, "full_load_curve");
     const json& fl = object(j, path, "full_load_curve");
     check_keys(fl, fp, {"speed_rpm", "full_load_torque_nm", "drag_torque_nm"});
-    auto fl_speed = numbers(fl, fp, "speed_rpm", kRpmToRadps);
-    auto fl_torque = numbers(fl, fp, "full_load_torque_nm");
-    auto drag = numbers(fl, fp, "drag_torque_nm");
+    auto fl_speed = numbers(fl, fp, "speed_rpm", kRpmToRadps, 0.0, kMaxShaftSpeedRpm);
+    auto fl_torque = numbers(fl, fp, "full_load_torque_nm", 1.0, 0.0, kMaxEngineTorqueNm);
+    auto drag = numbers(fl, fp, "drag_torque_nm", 1.0, -kMaxEngineTorqueNm, 0.0);
     e.full_load_torque = Curve1D(fl_speed, fl_torque, join(fp, "full_load_torque_nm"));
     e.drag_torque = Curve1D(fl_speed, drag, join(fp, "drag_torque_nm"));
     for (std::size_t i = 0; i < fl_torque.size(); ++i) {
-        if (fl_torque[i] < 0) throw InputError(join(fp, "full_load_torque_nm"), "must not be negative, item " + std::to_string(i));
-        if (drag[i] > 0) throw InputError(join(fp, "drag_torque_nm"), "must not be positive, item " + std::to_string(i));
-        if (fl_speed[i] <= 0) throw InputError(join(fp, "speed_rpm"), "must be positive, item " + std::to_string(i));
+        if (fl_torque[i] < 0) throw InputError(join(fp, "full_load_torque_nm"), "must not be negative, item " + number_text(i));
+        if (drag[i] > 0) throw InputError(join(fp, "drag_torque_nm"), "must not be positive, item " + number_text(i));
+        if (fl_speed[i] <= 0) throw InputError(join(fp, "speed_rpm"), "must be positive, item " + number_text(i));
     }
     if (fl_speed.front() > e.idle_speed + 1e-9)
         throw InputError(join(fp, "speed_rpm"), "must start at or below the idle speed");
@@ -194,29 +224,29 @@ Engine parse_engine(const json& j, const std::string& path) {
     const json& fm = object(j, path, "fuel_map");
     check_keys(fm, mp, {"speed_rpm", "torque_nm", "fuel_g_per_h", "coverage"});
     const bool partial = partial_coverage(fm, mp);
-    const auto m_speed = numbers(fm, mp, "speed_rpm", kRpmToRadps);
-    const auto m_torque = numbers(fm, mp, "torque_nm");
-    const auto m_fuel = numbers(fm, mp, "fuel_g_per_h", 1.0 / 3.6e6);  // g/h -> kg/s
+    const auto m_speed = numbers(fm, mp, "speed_rpm", kRpmToRadps, 0.0, kMaxShaftSpeedRpm);
+    const auto m_torque = numbers(fm, mp, "torque_nm", 1.0, -kMaxEngineTorqueNm, kMaxEngineTorqueNm);
+    const auto m_fuel = numbers(fm, mp, "fuel_g_per_h", 1.0 / 3.6e6, -kMaxFuelGPerH, kMaxFuelGPerH);  // g/h -> kg/s
     for (std::size_t i = 0; i < m_fuel.size(); ++i)
-        if (m_fuel[i] < 0) throw InputError(join(mp, "fuel_g_per_h"), "must not be negative, item " + std::to_string(i));
+        if (m_fuel[i] < 0) throw InputError(join(mp, "fuel_g_per_h"), "must not be negative, item " + number_text(i));
     e.fuel_map = RowMap(m_speed, m_torque, m_fuel, mp, true);
     const RowMap& map = e.fuel_map;
     if (!partial) {
         if (map.row_s(0) > e.idle_speed + 1e-9 || map.row_s(map.rows() - 1) < e.max_speed - 1e-9)
             throw InputError(join(mp, "speed_rpm"), "must cover the full-load curve's speeds from idle to " +
-                                                        std::to_string(e.max_speed / kRpmToRadps) + " rpm");
+                                                        number_text(e.max_speed / kRpmToRadps) + " rpm");
         for (std::size_t r = 0; r < map.rows(); ++r) {
             const double w = map.row_s(r);
             const double lo = map.x()[map.row_begin(r)];
             const double hi = map.x()[map.row_begin(r) + map.row_size(r) - 1];
             const double tf = e.full_load_torque(w), td = e.drag_torque(w);
-            const std::string at = " at " + std::to_string(w / kRpmToRadps) + " rpm";
+            const std::string at = " at " + number_text(w / kRpmToRadps) + " rpm";
             if (hi < tf - 1e-6 * std::abs(tf) - 1e-6)
-                throw InputError(join(mp, "torque_nm"), "must reach the full-load torque " + std::to_string(tf) + " Nm" + at +
-                                                            ", reaches " + std::to_string(hi));
+                throw InputError(join(mp, "torque_nm"), "must reach the full-load torque " + number_text(tf) + " Nm" + at +
+                                                            ", reaches " + number_text(hi));
             if (lo > td + 1e-6 * std::abs(td) + 1e-6)
-                throw InputError(join(mp, "torque_nm"), "must reach down to the drag torque " + std::to_string(td) + " Nm" +
-                                                            at + ", starts at " + std::to_string(lo));
+                throw InputError(join(mp, "torque_nm"), "must reach down to the drag torque " + number_text(td) + " Nm" +
+                                                            at + ", starts at " + number_text(lo));
         }
     }
 
@@ -237,7 +267,9 @@ Engine parse_engine(const json& j, const std::string& path) {
 // Default thresholds (docs/model.md): normalised speeds n/n_rated placed at 20 % (down) and 55 %
 // (up) of the idle-to-rated band, then spread so that an upshift never lands below the next
 // gear's downshift threshold (no hunting).
-void default_shift_thresholds(Gearbox& g, const Engine& e) {
+void default_shift_thresholds(Gearbox& g, const Engine& e, std::vector<std::string>* warnings = nullptr) {
+    std::vector<bool> given_down;
+    for (const GearShiftParameters& s : g.shift) given_down.push_back(s.downshift_threshold >= 0);
     const double idle = e.idle_speed / e.rated_speed;
     const double down = idle + 0.20 * (1 - idle);
     const double up = idle + 0.55 * (1 - idle);
@@ -256,13 +288,24 @@ void default_shift_thresholds(Gearbox& g, const Engine& e) {
     }
     for (std::size_t i = 0; i + 1 < n; ++i) {
         const double landing = g.shift[i].upshift_threshold * g.gears[i + 1].ratio() / g.gears[i].ratio();
-        if (g.shift[i + 1].downshift_threshold > 0.95 * landing) g.shift[i + 1].downshift_threshold = 0.95 * landing;
+        if (g.shift[i + 1].downshift_threshold <= 0.95 * landing) continue;
+        if (!given_down[i + 1]) {
+            g.shift[i + 1].downshift_threshold = 0.95 * landing;  // a derived threshold is moved; a given one never
+        } else if (warnings) {
+            char buf[320];
+            std::snprintf(buf, sizeof buf,
+                          "gearbox.gears[%zu].downshift_threshold: %.4g lies above 95 %% of the speed %.4g at which an upshift "
+                          "from gear %zu lands; kept as given, the box may shift back and forth",
+                          i + 1, g.shift[i + 1].downshift_threshold, landing, i + 1);
+            warnings->push_back(buf);
+        }
     }
 }
 
-Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
+Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e, std::vector<std::string>& warnings) {
     check_keys(j, path, {"gears", "torque_reserve", "skip_gear_torque_reserve", "shift_delay_s", "start_gear",
                          "start_torque_reserve", "skip_gears", "model_name"});
+    optional_text(j, path, "model_name");
     Gearbox g;
     const std::string gp = join(path, "gears");
     if (!j.contains("gears")) throw InputError(gp, "missing");
@@ -272,12 +315,12 @@ Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
     for (double t : e.full_load_torque.y()) tmax = std::max(tmax, t);
     for (double t : e.drag_torque.y()) tdrag = std::min(tdrag, t);
     for (std::size_t i = 0; i < gears.size(); ++i) {
-        const std::string p = gp + "[" + std::to_string(i) + "]";
+        const std::string p = gp + "[" + number_text(i) + "]";
         const json& gj = gears[i];
         if (!gj.is_object()) throw InputError(p, "must be an object");
         check_keys(gj, p, {"ratio", "efficiency", "loss_map", "upshift_threshold", "downshift_threshold", "torque_reserve",
                            "skip_gear_torque_reserve", "shift_delay_s"});
-        const double ratio = positive(gj, p, "ratio");
+        const double ratio = bounded(gj, p, "ratio", kMinRatio, kMaxRatio);
         if (i > 0 && !(ratio < g.gears.back().ratio()))
             throw InputError(join(p, "ratio"), "gear ratios must decrease from gear 1 upwards");
         g.gears.push_back(parse_stage(gj, p, ratio, tdrag, tmax));
@@ -296,7 +339,7 @@ Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
             throw InputError(join(p, "downshift_threshold"), "must be below upshift_threshold");
         g.shift.push_back(s);
     }
-    default_shift_thresholds(g, e);
+    default_shift_thresholds(g, e, &warnings);
     g.torque_reserve = number_or(j, path, "torque_reserve", 0.2);
     check_range(g.torque_reserve, join(path, "torque_reserve"), 0.0, 0.9);
     g.skip_gear_torque_reserve = number_or(j, path, "skip_gear_torque_reserve", 0.35);
@@ -311,12 +354,12 @@ Gearbox parse_gearbox(const json& j, const std::string& path, const Engine& e) {
         if (s.skip_gear_torque_reserve < 0) s.skip_gear_torque_reserve = g.skip_gear_torque_reserve;
         if (s.shift_delay_s < 0) s.shift_delay_s = g.shift_delay_s;
         if (s.skip_gear_torque_reserve < s.torque_reserve)
-            throw InputError(gp + "[" + std::to_string(i) + "].skip_gear_torque_reserve", "must not be below torque_reserve");
+            throw InputError(gp + "[" + number_text(i) + "].skip_gear_torque_reserve", "must not be below torque_reserve");
     }
     if (j.contains("start_gear")) {
         const json& sg = j.at("start_gear");
         if (!sg.is_number_integer() || sg.get<long>() < 0 || sg.get<long>() > static_cast<long>(g.gears.size()))
-            throw InputError(join(path, "start_gear"), "must be 0 (automatic) or a gear number 1.." + std::to_string(g.gears.size()));
+            throw InputError(join(path, "start_gear"), "must be 0 (automatic) or a gear number 1.." + number_text(g.gears.size()));
         g.start_gear = sg.get<int>();
     }
     if (j.contains("skip_gears")) {
@@ -340,15 +383,14 @@ Retarder parse_retarder(const json& parent, const std::string& path) {
     if (type == "gearbox_output") r.position = RetarderPosition::GearboxOutput;
     else if (type == "gearbox_input") r.position = RetarderPosition::GearboxInput;
     else throw InputError(join(p, "type"), "must be none, gearbox_output or gearbox_input, got \"" + type + "\"");
-    r.ratio = number_or(j, p, "ratio", 1.0);
-    if (!(r.ratio > 0)) throw InputError(join(p, "ratio"), "must be positive");
+    r.ratio = bounded_or(j, p, "ratio", kMinRatio, kMaxRatio, 1.0);
     const std::string lp = join(p, "loss_curve");
     const json& lc = object(j, p, "loss_curve");
     check_keys(lc, lp, {"speed_rpm", "loss_torque_nm"});
-    auto speed = numbers(lc, lp, "speed_rpm", kRpmToRadps);
-    auto loss = numbers(lc, lp, "loss_torque_nm");
+    auto speed = numbers(lc, lp, "speed_rpm", kRpmToRadps, 0.0, kMaxShaftSpeedRpm);
+    auto loss = numbers(lc, lp, "loss_torque_nm", 1.0, -kMaxEngineTorqueNm, kMaxEngineTorqueNm);
     for (std::size_t i = 0; i < loss.size(); ++i)
-        if (loss[i] < 0) throw InputError(join(lp, "loss_torque_nm"), "must not be negative, item " + std::to_string(i));
+        if (loss[i] < 0) throw InputError(join(lp, "loss_torque_nm"), "must not be negative, item " + number_text(i));
     r.loss_torque = Curve1D(speed, loss, join(lp, "speed_rpm"));
     return r;
 }
@@ -356,13 +398,42 @@ Retarder parse_retarder(const json& parent, const std::string& path) {
 }  // namespace
 
 Vehicle load_vehicle_json(const std::string& json_text) {
+    if (json_text.size() > kMaxInputBytes)
+        throw InputError("vehicle file", "larger than the input limit of " + number_text(kMaxInputBytes >> 20) + " MiB");
+    check_utf8_text(json_text, "vehicle file");
+    // Duplicated keys are an error (nlohmann would keep the last silently), and so is nesting
+    // deeper than any vehicle file needs (a deep array would only cost memory and stack).
+    constexpr int kMaxDepth = 32;
+    std::vector<std::vector<std::string>> keys;  // the keys seen in each open object
+    std::vector<std::string> path;               // the key path to the object being read
     json root;
     try {
-        root = json::parse(json_text, nullptr, true, /*ignore_comments=*/false);
+        root = json::parse(
+            json_text,
+            [&](int depth, json::parse_event_t event, json& parsed) {
+                if (depth > kMaxDepth)
+                    throw InputError("vehicle file", "nested deeper than " + number_text(kMaxDepth) + " levels");
+                if (event == json::parse_event_t::object_start) {
+                    keys.emplace_back();
+                } else if (event == json::parse_event_t::object_end) {
+                    if (!keys.empty()) keys.pop_back();
+                } else if (event == json::parse_event_t::key && !keys.empty()) {
+                    const std::string k = parsed.get<std::string>();
+                    for (const std::string& seen : keys.back())
+                        if (seen == k) throw InputError("vehicle file", "key \"" + k + "\" appears twice in one object");
+                    keys.back().push_back(k);
+                }
+                return true;
+            },
+            true, /*ignore_comments=*/false);
     } catch (const json::parse_error& e) {
         std::string what = e.what();
         const auto pos = what.find("parse error");
         throw InputError("vehicle file", "not valid JSON (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
+    } catch (const json::exception& e) {  // a number beyond a double (1e309) and the like
+        std::string what = e.what();
+        const auto close = what.find("] ");
+        throw InputError("vehicle file", "not a valid vehicle file (" + (close == std::string::npos ? what : what.substr(close + 2)) + ")");
     }
     return load_vehicle_document(root);
 }
@@ -374,10 +445,21 @@ Vehicle load_vehicle_document(const json& root) {
     if (text(root, "", "format") != "hes-vehicle") throw InputError("format", "must be \"hes-vehicle\"");
     const double version = number(root, "", "format_version");
     if (version != kFormatVersion)
-        throw InputError("format_version", "unsupported version " + std::to_string(version) + ", this tool reads 1");
+        throw InputError("format_version", "unsupported version " + shortest(version) + ", this tool reads 1");
 
+    // Free text: strings of bounded length, checked even though the model does not use them.
+    for (const auto& [key, limit] : {std::pair<const char*, std::size_t>{"name", 200}, {"description", 10000}}) {
+        if (!root.contains(key)) continue;
+        if (!root.at(key).is_string()) throw InputError(key, "must be a string");
+        const std::string t = root.at(key).get<std::string>();
+        if (t.size() > limit) throw InputError(key, "longer than " + number_text(limit) + " bytes (" + number_text(t.size()) + ")");
+        for (unsigned char c : t)
+            if (c < 0x20 || c == 0x7F) throw InputError(key, "holds a control character (a newline or tab?)");
+    }
+    if (root.contains("source") && !root.at("source").is_string() && !root.at("source").is_object())
+        throw InputError("source", "must be a string or an object");
     Vehicle v;
-    v.name = root.contains("name") && root["name"].is_string() ? root["name"].get<std::string>() : "";
+    v.name = root.contains("name") ? root["name"].get<std::string>() : "";
     const json& vj = object(root, "", "vehicle");
     check_keys(vj, "vehicle", {"category", "curb_mass_kg", "max_payload_kg", "payload_fraction", "passengers", "cda_m2",
                                "rolling_resistance_coefficient", "tyre_free_radius_m", "tyre_dynamic_radius_m",
@@ -388,15 +470,15 @@ Vehicle load_vehicle_document(const json& root) {
     else if (cat == "tractor") v.category = VehicleCategory::Tractor;
     else if (cat == "bus") v.category = VehicleCategory::Bus;
     else throw InputError("vehicle.category", "must be rigid_truck, tractor or bus, got \"" + cat + "\"");
-    v.curb_mass_kg = positive(vj, "vehicle", "curb_mass_kg");
-    v.max_payload_kg = number(vj, "vehicle", "max_payload_kg");
-    if (v.max_payload_kg < 0) throw InputError("vehicle.max_payload_kg", "must not be negative");
+    v.curb_mass_kg = bounded(vj, "vehicle", "curb_mass_kg", 100.0, kMaxMassKg);
+    v.max_payload_kg = bounded(vj, "vehicle", "max_payload_kg", 0.0, kMaxMassKg);
     v.payload_fraction = number_or(vj, "vehicle", "payload_fraction", 0.5);
     check_range(v.payload_fraction, "vehicle.payload_fraction", 0.0, 1.0);
     if (vj.contains("passengers")) {
         const json& pj = vj.at("passengers");
-        if (!pj.is_number_integer() || pj.get<long>() < 0 || pj.get<long>() > 1000)
-            throw InputError("vehicle.passengers", "must be a whole number in [0, 1000]");
+        if (!pj.is_number_integer() || pj.get<long>() < 0 || pj.get<long>() > 1000)  // the rule of --passengers
+            throw InputError("vehicle.passengers", "must be a whole number in [0, 1000], got " +
+                                                       (pj.is_number() ? shortest(pj.get<double>()) : std::string(pj.type_name())));
         v.passengers = pj.get<int>();
     }
     if (vj.contains("bus_service")) {
@@ -417,17 +499,16 @@ Vehicle load_vehicle_document(const json& root) {
     v.rolling_resistance_coefficient = positive(vj, "vehicle", "rolling_resistance_coefficient");
     check_range(v.rolling_resistance_coefficient, "vehicle.rolling_resistance_coefficient", 1e-4, 0.1);
     if (vj.contains("tyre_dynamic_radius_m")) {
-        v.wheel_radius_m = positive(vj, "vehicle", "tyre_dynamic_radius_m");
-        if (vj.contains("tyre_free_radius_m")) positive(vj, "vehicle", "tyre_free_radius_m");
+        v.wheel_radius_m = bounded(vj, "vehicle", "tyre_dynamic_radius_m", 0.1, 2.0);
+        if (vj.contains("tyre_free_radius_m")) bounded(vj, "vehicle", "tyre_free_radius_m", 0.1, 2.1);
     } else if (vj.contains("tyre_free_radius_m")) {
-        v.wheel_radius_m = positive(vj, "vehicle", "tyre_free_radius_m") * 3.0 / 3.14159265358979323846;  // eq. 5
+        v.wheel_radius_m = bounded(vj, "vehicle", "tyre_free_radius_m", 0.1, 2.1) * 3.0 / 3.14159265358979323846;  // eq. 5
     } else {
         throw InputError("vehicle.tyre_dynamic_radius_m", "missing (give it or tyre_free_radius_m)");
     }
     check_range(v.wheel_radius_m, "vehicle.tyre_dynamic_radius_m", 0.1, 2.0);
     if (vj.contains("wheels_inertia_kgm2")) {
-        v.wheels_inertia_kgm2 = number(vj, "vehicle", "wheels_inertia_kgm2");
-        if (v.wheels_inertia_kgm2 < 0) throw InputError("vehicle.wheels_inertia_kgm2", "must not be negative");
+        v.wheels_inertia_kgm2 = bounded(vj, "vehicle", "wheels_inertia_kgm2", 0.0, 2000.0);
     }
 
     if (vj.contains("axles")) {
@@ -435,21 +516,21 @@ Vehicle load_vehicle_document(const json& root) {
         if (!axles.is_array() || axles.empty()) throw InputError("vehicle.axles", "must be a non-empty array");
         double share = 0;
         for (std::size_t i = 0; i < axles.size(); ++i) {
-            const std::string p = "vehicle.axles[" + std::to_string(i) + "]";
+            const std::string p = "vehicle.axles[" + number_text(i) + "]";
             if (!axles[i].is_object()) throw InputError(p, "must be an object");
             check_keys(axles[i], p, {"rrc_iso", "fz_iso_n", "tyres", "load_share"});
             Axle a;
             a.rrc_iso = positive(axles[i], p, "rrc_iso");
             check_range(a.rrc_iso, join(p, "rrc_iso"), 1e-4, 0.1);
-            a.fz_iso_n = positive(axles[i], p, "fz_iso_n");
-            a.load_share = positive(axles[i], p, "load_share");
+            a.fz_iso_n = bounded(axles[i], p, "fz_iso_n", 100.0, 1e5);
+            a.load_share = bounded(axles[i], p, "load_share", 1e-3, 1.0);
             const double tyres = number(axles[i], p, "tyres");
             if (tyres != 2 && tyres != 4) throw InputError(join(p, "tyres"), "must be 2 (single) or 4 (twin)");
             a.tyres = static_cast<int>(tyres);
             share += a.load_share;
             v.axles.push_back(a);
         }
-        if (std::abs(share - 1.0) > 1e-6) throw InputError("vehicle.axles", "load shares must sum to 1, sum to " + std::to_string(share));
+        if (std::abs(share - 1.0) > 1e-6) throw InputError("vehicle.axles", "load shares must sum to 1, sum to " + number_text(share));
     }
     if (!vj.contains("wheels_inertia_kgm2")) {
         // Not given: from the tyre (docs/vehicle-format.md). Per wheel I = a (D / 1 m)^b with D the
@@ -484,10 +565,8 @@ Vehicle load_vehicle_document(const json& root) {
                 throw InputError("vehicle.crosswind_correction", "must be \"vecto_declaration\", \"none\" or a table");
         } else if (cw.is_object()) {
             check_keys(cw, "vehicle.crosswind_correction", {"speed_kmh", "factor"});
-            auto s = numbers(cw, "vehicle.crosswind_correction", "speed_kmh", 1.0 / 3.6);
-            auto f = numbers(cw, "vehicle.crosswind_correction", "factor");
-            for (std::size_t i = 0; i < f.size(); ++i)
-                if (!(f[i] > 0)) throw InputError("vehicle.crosswind_correction.factor", "must be positive, item " + std::to_string(i));
+            auto s = numbers(cw, "vehicle.crosswind_correction", "speed_kmh", 1.0 / 3.6, 0.0, 300.0);
+            auto f = numbers(cw, "vehicle.crosswind_correction", "factor", 1.0, 0.5, 3.0);
             v.crosswind_factor = Curve1D(s, f, "vehicle.crosswind_correction.speed_kmh");
             v.crosswind_model = "table";
         } else {
@@ -498,15 +577,16 @@ Vehicle load_vehicle_document(const json& root) {
     if (v.crosswind_model == "none") v.crosswind_factor = Curve1D({0.0, 1.0}, {1.0, 1.0}, "crosswind");
 
     v.engine = parse_engine(object(root, "", "engine"), "engine");
-    v.gearbox = parse_gearbox(object(root, "", "gearbox"), "gearbox", v.engine);
+    v.gearbox = parse_gearbox(object(root, "", "gearbox"), "gearbox", v.engine, v.warnings);
 
     const json& fd = object(root, "", "final_drive");
     check_keys(fd, "final_drive", {"ratio", "efficiency", "loss_map", "model_name"});
+    optional_text(fd, "final_drive", "model_name");
     double tmax = 0, tdrag = 0;
     for (double t : v.engine.full_load_torque.y()) tmax = std::max(tmax, t);
     for (double t : v.engine.drag_torque.y()) tdrag = std::min(tdrag, t);
     const double r1 = v.gearbox.gears.front().ratio();
-    v.final_drive = parse_stage(fd, "final_drive", positive(fd, "final_drive", "ratio"), tdrag * r1, tmax * r1);
+    v.final_drive = parse_stage(fd, "final_drive", bounded(fd, "final_drive", "ratio", kMinRatio, kMaxRatio), tdrag * r1, tmax * r1);
     v.retarder = parse_retarder(root, "");
 
     if (root.contains("auxiliaries")) {
@@ -518,14 +598,6 @@ Vehicle load_vehicle_document(const json& root) {
     apply_loading(v, {});
     return v;
 }
-
-namespace {
-std::string shortest(double x) {
-    char buf[32];
-    const auto r = std::to_chars(buf, buf + sizeof buf, x);
-    return std::string(buf, r.ptr);
-}
-}  // namespace
 
 void check_loading(const LoadingOverride& o) {
     if (o.payload_fraction && !(*o.payload_fraction >= 0 && *o.payload_fraction <= 1))
@@ -543,14 +615,6 @@ void apply_loading(Vehicle& v, const LoadingOverride& o) {
     if (o.passengers) v.passengers = static_cast<int>(*o.passengers);
     v.payload_kg = v.max_payload_kg * v.payload_fraction + kPassengerMassKg * v.passengers;
     v.mass_kg = v.curb_mass_kg + v.payload_kg;
-}
-
-std::string read_input_file(const std::string& path, const std::string& role) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(role + " file", "cannot open \"" + path + "\"");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
 }
 
 Vehicle load_vehicle_file(const std::string& path) {

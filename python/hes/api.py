@@ -29,14 +29,30 @@ def default_cycle_text() -> str:
     return _core.default_cycle_csv().decode()
 
 
+MAX_INPUT_BYTES = _core.MAX_INPUT_BYTES  # 64 MiB, the C++ readers' limit (docs/robustness.md)
+
+
 def _read(path: os.PathLike | str, role: str) -> bytes:
-    if os.fspath(path) == "":  # as hes run and hes_cli: a given path is a path (docs/robustness.md)
+    if os.fspath(path) in ("", b""):  # as hes run and hes_cli: a given path is a path (docs/robustness.md)
         _core.raise_input_error(f"{role} file", "empty path")
+    shown = os.fsdecode(os.fspath(path))
     try:
         with open(path, "rb") as f:
-            return f.read()
-    except OSError as e:
-        _core.raise_input_error(f"{role} file", f'cannot open "{os.fspath(path)}" ({e.strerror})')
+            data = f.read(MAX_INPUT_BYTES + 1)  # never more: /dev/zero must not fill the memory
+    except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
+        _core.raise_input_error(f"{role} file", f'cannot open "{shown}" ({getattr(e, "strerror", None) or e})')
+    if len(data) > MAX_INPUT_BYTES:
+        _core.raise_input_error(f"{role} file", f'"{shown}" is larger than the input limit of {MAX_INPUT_BYTES >> 20} MiB')
+    return data
+
+
+def is_json_text(value: Any) -> bool:
+    """Whether a str given as a vehicle is JSON text rather than a path: it starts with "{" and ends
+    with "}" (surrounding blanks aside) and no file of that name exists. A path object is always a path."""
+    if not isinstance(value, str):
+        return False
+    text = value.strip()
+    return text.startswith("{") and text.endswith("}") and not os.path.exists(value)
 
 
 @functools.lru_cache(maxsize=1)
@@ -62,10 +78,10 @@ def vehicle_input(vehicle: Any = None) -> tuple[bytes, str]:
         return _core.default_vehicle_json(), "embedded:" + _core.default_vehicle_name()
     if isinstance(vehicle, Mapping):
         return json.dumps(dict(vehicle)).encode(), "python:dict"
-    if isinstance(vehicle, str) and vehicle.lstrip().startswith("{"):
-        return vehicle.encode(), "python:json"
+    if is_json_text(vehicle):
+        return vehicle.encode("utf-8", errors="surrogateescape"), "python:json"
     if isinstance(vehicle, (str, os.PathLike)):
-        return _read(vehicle, "vehicle"), os.fspath(vehicle)
+        return _read(vehicle, "vehicle"), os.fsdecode(os.fspath(vehicle))
     _core.raise_input_error("vehicle", f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
 
 
@@ -82,7 +98,8 @@ def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, st
         v, digest = _core.load_vehicle_dict(vehicle)
         return v, ("vehicle", "python:dict", digest)
     text, source = vehicle_input(vehicle)
-    return _core.load_vehicle_json(text.decode("utf-8", errors="replace")), ("vehicle", source, _core.sha256_hex(text))
+    # The bytes as they are: the C++ reader checks the encoding (docs/robustness.md, rule 7).
+    return _core.load_vehicle_json(text), ("vehicle", source, _core.sha256_hex(text))
 
 
 def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
@@ -92,8 +109,7 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
         return _default_cycle()
     if isinstance(cycle, (str, os.PathLike)):
         text = _read(cycle, "cycle")
-        return _core.parse_cycle_csv(text.decode("utf-8", errors="replace"), "cycle"), (
-            "cycle", os.fspath(cycle), _core.sha256_hex(text))
+        return _core.parse_cycle_csv(text, "cycle"), ("cycle", os.fsdecode(os.fspath(cycle)), _core.sha256_hex(text))
     if isinstance(cycle, (pd.DataFrame, Mapping)):
         columns = {k: cycle[k] for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "phase", "gear") if k in cycle}
         for required in ("time_s", "speed_kmh"):
@@ -136,9 +152,14 @@ class Result:
     document: dict = field(repr=False)  # everything summary.json holds (tool, inputs, options, vehicle)
     _output: Any = field(repr=False, default=None)
 
+    @property
+    def warnings(self) -> list[str]:
+        """Suspicious-but-valid conditions of this run ("field: reason"), as summary.json's `warnings`."""
+        return list(self.document.get("warnings", []))
+
     def write(self, out_dir: os.PathLike | str) -> None:
         """Writes summary.json and steps.csv exactly as `hes run` and `hes_cli` do."""
-        self._output.write(os.fspath(out_dir))
+        self._output.write(os.fsencode(out_dir))  # the path's bytes: a folder name need not be UTF-8
 
     def summary_text(self) -> str:
         return self._output.summary_text()
@@ -207,7 +228,8 @@ def _result(output) -> Result:
 def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float | None = None,
              passengers: int | None = None, record_steps: bool = True,
              whtc_weights_outside_phases: tuple[float, float, float] | None = None, model: str = "paper",
-             model_options: Mapping[str, Any] | None = None, whtc_weights: tuple | None = None) -> Result:
+             model_options: Mapping[str, Any] | None = None, whtc_weights: tuple | None = None,
+             strict: bool = False) -> Result:
     """Simulates `vehicle` over `cycle` (defaults: the embedded truck and demonstration cycle).
 
     payload_fraction and passengers override the vehicle file's loading; whtc_weights_outside_phases
@@ -216,7 +238,8 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     is its deprecated old name.
     model is "paper" (the HES paper, default) or "vecto" (VECTO 3.0.1 parity); model_options
     override single options, e.g. {"fuel_map": "bilinear"} (docs/model.md lists them).
-    Bad input raises hes.InputError naming the field.
+    Bad input raises hes.InputError naming the field. The result's `warnings` list suspicious-but-valid
+    input (docs/robustness.md); strict=True raises hes.InputError for the first instead.
     """
     _check_loading(payload_fraction, passengers)
     v, v_record = load_vehicle(vehicle)
@@ -231,6 +254,8 @@ def simulate(vehicle: Any = None, cycle: Any = None, *, payload_fraction: float 
     output = _core.run_loaded(v, c, [v_record, c_record], None if payload_fraction is None else float(payload_fraction),
                               None if passengers is None else float(passengers), bool(record_steps),
                               tuple(float(w) for w in weights), str(model), overrides)
+    if strict:
+        _core.check_strict(output)
     return _result(output)
 
 
@@ -277,13 +302,17 @@ class PreparedVehicle:
         return dict(self._prepared.options)
 
     def simulate(self, cycle: Any = None, *, payload_fraction: float | None = None, passengers: int | None = None,
-                 record_steps: bool = True, **variant) -> Result:
-        """One run over `cycle` (default: the demonstration cycle), with an optional variant."""
+                 record_steps: bool = True, strict: bool = False, **variant) -> Result:
+        """One run over `cycle` (default: the demonstration cycle), with an optional variant;
+        strict=True raises hes.InputError when the run has warnings."""
         _check_loading(payload_fraction, passengers)
         c, c_record = load_cycle(cycle)
         variant = dict(variant, payload_fraction=None if payload_fraction is None else float(payload_fraction),
                        passengers=None if passengers is None else float(passengers))  # numpy numbers too
-        return _result(self._prepared.run(c, c_record, variant, bool(record_steps)))
+        output = self._prepared.run(c, c_record, variant, bool(record_steps))
+        if strict:
+            _core.check_strict(output)
+        return _result(output)
 
     def simulate_many(self, cycles_or_cycle: Any = None, variants: list[Mapping[str, Any]] | None = None, *,
                       threads: int = 0, record_steps: bool = False) -> list[dict]:

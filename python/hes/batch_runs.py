@@ -40,7 +40,7 @@ try:  # parses the summary documents about 3.5x faster than json; the numbers ar
     from orjson import loads as _loads
 except ImportError:  # pragma: no cover - orjson is optional
     _loads = json.loads
-from .api import load_cycle, vehicle_input
+from .api import is_json_text, load_cycle, vehicle_input
 
 OVERRIDE_KEYS = ("cda_m2", "rolling_resistance_coefficient", "final_drive_ratio")
 RUN_KEYS = ("run_id", "vehicle", "cycle", "payload_fraction", "passengers", "model") + OVERRIDE_KEYS
@@ -133,7 +133,7 @@ def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> 
         vehicle = get["vehicle"]
         if vehicle is not None and not isinstance(vehicle, (str, os.PathLike, Mapping)):
             _error(field_of(i, "vehicle"), f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
-        if isinstance(vehicle, (str, os.PathLike)) and not str(vehicle).lstrip().startswith("{"):
+        if isinstance(vehicle, (str, os.PathLike)) and not is_json_text(vehicle):
             vehicle = _resolve(vehicle, base_dir)
         cycle = get["cycle"]
         if cycle is not None and not isinstance(cycle, (str, os.PathLike, Mapping, pd.DataFrame)):
@@ -141,7 +141,9 @@ def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> 
         if isinstance(cycle, (str, os.PathLike)):
             cycle = _resolve(cycle, base_dir)
         pf = None if get["payload_fraction"] is None else _number(get["payload_fraction"], field_of(i, "payload_fraction"))
-        pax = None if get["passengers"] is None else _whole(get["passengers"], field_of(i, "passengers"))
+        pax = None if get["passengers"] is None else _number(get["passengers"], field_of(i, "passengers"))
+        if pax is not None and float(pax).is_integer():  # checked with the loading rule per run (2.5, 1e9 refused there)
+            pax = int(pax)
         model = "paper" if get["model"] is None else get["model"]
         if not isinstance(model, str):
             _error(field_of(i, "model"), f"must be a preset name, got {type(model).__name__}")
@@ -154,7 +156,7 @@ def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> 
                 return fallback
             if isinstance(value, (str, os.PathLike)):
                 text = os.fspath(value)
-                return "python:json" if text.lstrip().startswith("{") else text
+                return "python:json" if is_json_text(value) else text
             return "python:" + ("dataframe" if isinstance(value, pd.DataFrame) else "dict")
 
         given = {"run_id": run_id,
@@ -642,10 +644,8 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
                                    "resistance (vehicle.axles); this override would have no effect")
             payload, record = inputs.cycle(spec.cycle)
             row["cycle_sha256"] = record[2]
-            if spec.payload_fraction is not None and not 0 <= spec.payload_fraction <= 1:
-                raise _input_error("payload_fraction", f"must lie in [0, 1], got {spec.payload_fraction:g}")
-            if spec.passengers is not None and spec.passengers < 0:
-                raise _input_error("passengers", f"must be a whole number >= 0, got {spec.passengers}")
+            # The rule and message of every front end (hes::check_loading).
+            _core.check_loading(spec.payload_fraction, spec.passengers)
         except _core.InputError as e:
             row.update(status="error", error=_one_line(e))
             continue

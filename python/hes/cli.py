@@ -3,6 +3,7 @@ the files and numbers are identical."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from . import _core
@@ -36,6 +37,8 @@ def _parser() -> argparse.ArgumentParser:
                      help=argparse.SUPPRESS)  # the old name, deprecated
     run.add_argument("--no-steps", action="store_true", help="summary only: no per-step table")
     run.add_argument("--quiet", action="store_true", help="do not print the summary")
+    run.add_argument("--strict", action="store_true",
+                     help="treat warnings (suspicious but valid input, docs/robustness.md) as errors: exit 2, nothing written")
     vecto = sub.add_parser("vecto", help="VECTO files: import a job, compare with VECTO's results")
     vsub = vecto.add_subparsers(dest="vecto_command", parser_class=_OneLineParser)
     imp = vsub.add_parser("import", help="write a native vehicle file per mission and loading of a VECTO job")
@@ -109,10 +112,13 @@ def _run(args) -> int:
         sys.stderr.write("hes: warning: --whtc-weights is deprecated, use --whtc-weights-outside-phases (it weights the "
                          "WHTC factors of steps outside named phases; the Table 2 phase weighting is hes certify)\n")
         whtc = whtc or list(args.whtc_weights_deprecated)
-    out = _core.run_files(args.vehicle, args.cycle, args.payload_fraction, args.passengers, not args.no_steps,
+    out = _core.run_files(_path(args.vehicle), _path(args.cycle), args.payload_fraction, args.passengers, not args.no_steps,
                           args.model, overrides, whtc)
+    report_warnings(out.warnings, args.strict)
+    if args.strict:
+        _core.check_strict(out)
     if args.out:
-        out.write(args.out)
+        out.write(_path(args.out))
     if not args.quiet:
         try:
             sys.stdout.write(out.summary_text())
@@ -120,6 +126,25 @@ def _run(args) -> int:
         except OSError as e:
             raise _StdoutError(e.errno, e.strerror) from None
     return 0
+
+
+def _one_line(e, limit: int = 300) -> str:
+    """An exception's text as one printable line of at most `limit` characters."""
+    text = "".join(c if c.isprintable() else f"\\x{ord(c):02X}" if ord(c) < 256 else f"\\u{ord(c):04X}" for c in str(e))
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
+
+
+def _path(path):
+    """A command-line path as the bytes the shell gave (a file name need not be UTF-8)."""
+    return None if path is None else os.fsencode(path)
+
+
+def report_warnings(warnings, strict: bool = False, prog: str = "hes") -> None:
+    """One line on standard error per warning (docs/robustness.md, rule 9); with --strict the
+    error line of check_strict stands for them."""
+    if not strict:
+        for w in warnings:
+            sys.stderr.write(f"{prog}: warning: {w}\n")
 
 
 class _StdoutError(OSError):
@@ -157,7 +182,10 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"hes: internal error: {e}\n")
         code = 3
     except RuntimeError as e:  # another failure inside the C++ core
-        sys.stderr.write(f"hes: internal error: {e} (a bug: please report it with the inputs)\n")
+        sys.stderr.write(f"hes: internal error: {_one_line(e)} (a bug: please report it with the inputs)\n")
+        code = 3
+    except (TypeError, ValueError, UnicodeError, KeyError, IndexError, AttributeError) as e:  # never a traceback
+        sys.stderr.write(f"hes: internal error: {type(e).__name__}: {_one_line(e)} (a bug: please report it with the inputs)\n")
         code = 3
     except _StdoutError as e:
         sys.stderr.write(f"hes: error: cannot write standard output ({e.strerror or e})\n")

@@ -122,16 +122,133 @@ TEST(Robustness, AnInputIsNeverOverwritten) {
     fs::remove_all(dir);
 }
 
-TEST(Robustness, ADivergedRunIsAnErrorNotANaN) {
-    // A curb mass of 1e308 kg passes the file's rules (positive, finite) but m g sin(a) overflows.
-    auto doc = nlohmann::json::parse(hes::default_vehicle_json());
-    doc["vehicle"]["curb_mass_kg"] = 1e308;
+TEST(Robustness, ADivergedResultIsAnErrorNotANaN) {
+    // No valid input diverges any more (rule 6); the check still guards every result: a NaN put
+    // into a finished run's step table is found with its step and time.
+    hes::RunOutput out = hes::run({});
+    out.result.steps(10, 4) = std::numeric_limits<double>::quiet_NaN();
     try {
-        hes::run_loaded(hes::load_vehicle_json(doc.dump()), hes::parse_cycle_csv(hes::default_cycle_csv(), "cycle"), {}, {},
-                        {});
-        FAIL() << "a run with a 1e308 kg vehicle gave a result";
+        hes::check_finite(out);
+        FAIL() << "a NaN in the step table passed";
     } catch (const hes::DivergedError& e) {
-        EXPECT_EQ(std::string(e.what()).rfind("steps.", 0), 0u) << e.what();
-        EXPECT_NE(std::string(e.what()).find("diverged"), std::string::npos);
+        EXPECT_EQ(std::string(e.what()).rfind("steps.speed_kmh is nan at step 11 (time_s 11)", 0), 0u) << e.what();
     }
+}
+
+namespace {
+std::string vehicle_refusal(const std::string& text) {
+    try {
+        hes::load_vehicle_json(text);
+    } catch (const hes::InputError& e) {
+        return e.what();
+    }
+    return "";
+}
+std::string cycle_refusal(const std::string& text) {
+    try {
+        hes::parse_cycle_csv(text, "cycle");
+    } catch (const hes::InputError& e) {
+        return e.what();
+    }
+    return "";
+}
+}  // namespace
+
+TEST(Robustness, AbsurdNumbersAreRefusedWithTheFieldsRange) {
+    auto doc = nlohmann::json::parse(hes::default_vehicle_json());
+    auto with = [&](const char* section, const char* key, double value) {
+        auto d = doc;
+        d[section][key] = value;
+        return vehicle_refusal(d.dump());
+    };
+    EXPECT_EQ(with("vehicle", "curb_mass_kg", 1e308), "vehicle.curb_mass_kg: must lie in [100, 200000], got 1e+308");
+    EXPECT_EQ(with("engine", "inertia_kgm2", 1e308), "engine.inertia_kgm2: must lie in [0, 100], got 1e+308");
+    EXPECT_EQ(with("final_drive", "ratio", 1e6), "final_drive.ratio: must lie in [0.1, 50], got 1000000");
+    auto d = doc;
+    d["vehicle"]["crosswind_correction"] = {{"speed_kmh", {0, 100}}, {"factor", {1.0, 1e300}}};
+    EXPECT_EQ(vehicle_refusal(d.dump()), "vehicle.crosswind_correction.factor: must lie in [0.5, 3], got 1e+300 at item 1");
+    // A number beyond a double is bad input, not an internal error.
+    std::string text = doc.dump();
+    text.replace(text.find("\"curb_mass_kg\":") + 15, 0, "1e309,\"x\":");
+    EXPECT_EQ(vehicle_refusal(text).rfind("vehicle file: not a valid vehicle file (number overflow", 0), 0u) << vehicle_refusal(text);
+}
+
+TEST(Robustness, DuplicatedKeysAndWrongTypesAreRefused) {
+    const std::string text = hes::default_vehicle_json();
+    std::string twice = text;
+    twice.replace(twice.find("\"curb_mass_kg\""), 0, "\"curb_mass_kg\": 1, ");
+    EXPECT_EQ(vehicle_refusal(twice), "vehicle file: key \"curb_mass_kg\" appears twice in one object");
+    auto doc = nlohmann::json::parse(text);
+    doc["name"] = 42;
+    EXPECT_EQ(vehicle_refusal(doc.dump()), "name: must be a string");
+    doc["name"] = "ok";
+    doc["description"] = nlohmann::json::array({nlohmann::json::array({1})});
+    EXPECT_EQ(vehicle_refusal(doc.dump()), "description: must be a string");
+}
+
+TEST(Robustness, CycleNumbersAreDecimalAndInRange) {
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1,0x1A\n"), "cycle.speed_kmh: not a decimal number: \"0x1A\", line 3");
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1,inf\n"), "cycle.speed_kmh: not a decimal number: \"inf\", line 3");
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1,1e309\n"), "cycle.speed_kmh: number out of range: \"1e309\", line 3");
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1e300,0\n"), "cycle.time_s: must lie in [0, 10000000] s, got 1e+300, row 2");
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n0.001,0\n"), "cycle.time_s: steps must last 0.01 to 3600 s, got 0.001 s, row 2");
+    const std::string huge(5000000, '7');
+    const std::string m = cycle_refusal("time_s,speed_kmh\n0,0\n1," + huge + "\n");
+    EXPECT_EQ(m, "cycle.speed_kmh: not a number: a cell of 5000000 characters, line 3");
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1,1.5e1\n2,-0\n"), "");  // decimal forms stay accepted
+}
+
+TEST(Robustness, MessagesArePrintableOneLineAndShort) {
+    EXPECT_EQ(hes::printable("a\nb\xff" "c\xc3\xa9"), "a\\x0Ab\\xFFc\xc3\xa9");
+    const std::string cut = hes::printable(std::string(5000, 'x'));
+    EXPECT_LE(cut.size(), 330u);
+    EXPECT_NE(cut.find("(5000 bytes)"), std::string::npos);
+    const hes::InputError e("cycle.phase\n", std::string("bad \x01 label ") + std::string(1000, 'y'));
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+    EXPECT_LE(std::string(e.what()).size(), 460u);
+    EXPECT_EQ(e.field(), "cycle.phase\\x0A");
+}
+
+TEST(Robustness, TextInputMustBeUtf8) {
+    EXPECT_EQ(cycle_refusal(std::string("\xff\xfet\0i\0m\0e\0", 10)), "cycle file: is UTF-16 text; save it as UTF-8");
+    EXPECT_EQ(cycle_refusal(std::string("time_s,speed_kmh\n0,0\n\0\0\0", 25)),
+              "cycle file: holds a NUL byte at line 3 (a binary file, or UTF-16 without a byte-order mark?); text input must be UTF-8");
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh,phase\n0,0,ur\xe9\n1,0,ur\xe9\n"),
+              "cycle file: is not valid UTF-8: byte 0xE9 at line 2 (save the file as UTF-8)");
+    EXPECT_EQ(vehicle_refusal("{\"name\": \"\xff\"}"), "vehicle file: is not valid UTF-8: byte 0xFF at line 1 (save the file as UTF-8)");
+}
+
+TEST(Robustness, AnInputFileIsReadUpToTheLimit) {
+    try {
+        hes::read_input_file("/dev/zero", "cycle");
+        FAIL() << "/dev/zero was read";
+    } catch (const hes::InputError& e) {
+        EXPECT_EQ(std::string(e.what()), "cycle file: \"/dev/zero\" is larger than the input limit of 64 MiB");
+    }
+    EXPECT_THROW(hes::read_input_file("/tmp", "vehicle"), hes::InputError);
+}
+
+TEST(Robustness, WarningsComeFromTheRunAndStrictRefusesThem) {
+    hes::RunOutput quiet = hes::run({});
+    EXPECT_TRUE(quiet.warnings.empty());
+    // Gear 1 imposed at 80 km/h: far beyond the full-load curve.
+    const hes::Cycle c = hes::parse_cycle_csv("time_s,speed_kmh,gear\n0,80,1\n1,80,1\n2,80,1\n", "cycle");
+    const hes::RunOutput out = hes::run_loaded(hes::load_vehicle_json(hes::default_vehicle_json()), c, {}, {}, {});
+    ASSERT_FALSE(out.warnings.empty());
+    EXPECT_EQ(out.warnings.front().rfind("cycle.gear: the imposed gears turn the engine beyond its full-load curve", 0), 0u)
+        << out.warnings.front();
+    try {
+        hes::check_strict(out);
+        FAIL() << "strict accepted a run with warnings";
+    } catch (const hes::InputError& e) {
+        EXPECT_EQ(e.field(), "cycle.gear");
+        EXPECT_NE(e.reason().find("[strict]"), std::string::npos);
+    }
+    // Idle only: never moves.
+    const hes::Cycle idle = hes::parse_cycle_csv("time_s,speed_kmh\n0,0\n600,0\n", "cycle");
+    const hes::RunOutput still = hes::run_loaded(hes::load_vehicle_json(hes::default_vehicle_json()), idle, {}, {}, {});
+    ASSERT_EQ(still.warnings.size(), 1u);
+    EXPECT_EQ(still.warnings[0].rfind("cycle.speed_kmh: the trace never moves", 0), 0u);
+    EXPECT_NE(hes::summary_text(still).find("g/h"), std::string::npos);
+    EXPECT_EQ(hes::summary_text(still).find("0.00 g/km"), std::string::npos);
 }

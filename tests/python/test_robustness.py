@@ -4,6 +4,7 @@ disk, file-size limit, full stdout: exit 4 and no file), no output overwrites an
 NaN reaches a result (exit 3 naming the quantity)."""
 import json
 import math
+import os
 import shlex
 import subprocess
 
@@ -160,36 +161,22 @@ def _absurd(repo, tmp_path, section, key, value):
     return path
 
 
-# Accepted by the vehicle file's rules today (finite, positive) but the run overflows.
-ABSURD = [("vehicle", "curb_mass_kg", 1e308, "steps.grade_kw is nan"),
-          ("engine", "inertia_kgm2", 1e308, "steps.brake_kw is inf")]
+# Absurd but finite values that once ran to NaN (exit 3): now outside the field's physical range
+# (docs/robustness.md, rule 6), refused as bad input with the range, before anything runs.
+ABSURD = [("vehicle", "curb_mass_kg", 1e308, "vehicle.curb_mass_kg: must lie in [100, 200000], got 1e+308"),
+          ("engine", "inertia_kgm2", 1e308, "engine.inertia_kgm2: must lie in [0, 100], got 1e+308")]
 
 
-@pytest.mark.parametrize("section, key, value, diverged", ABSURD)
-def test_a_diverged_run_is_exit_3_naming_the_quantity_and_writes_nothing(front_end, repo, tmp_path, section, key, value,
-                                                                        diverged):
+@pytest.mark.parametrize("section, key, value, message", ABSURD)
+def test_an_absurd_number_is_refused_with_its_range_everywhere(front_end, repo, tmp_path, section, key, value, message):
     name, command = front_end
     vehicle = _absurd(repo, tmp_path, section, key, value)
     out = tmp_path / "out"
     for extra in ([], ["--no-steps"]):
-        message = one_error_line(run(command, "run", vehicle, *extra, "--out", out), name, 3)
-        assert "diverged" in message and "no result written" in message
-        if not extra:
-            assert message.startswith(diverged + " at step "), message
-        else:  # no step table: the summary field that diverged
-            assert message.startswith("summary."), message
+        assert one_error_line(run(command, "run", vehicle, *extra, "--out", out), name, 2) == message
         assert not out.exists()
-
-
-@pytest.mark.parametrize("section, key, value, diverged", ABSURD)
-def test_the_api_raises_instead_of_returning_nan(repo, tmp_path, section, key, value, diverged):
-    vehicle = _absurd(repo, tmp_path, section, key, value)
-    with pytest.raises(hes._core.DivergedError, match="^" + diverged):
-        hes.simulate(vehicle)
-    with pytest.raises(hes._core.DivergedError, match="^" + diverged):
-        hes.prepare(vehicle).simulate()
-    with pytest.raises(hes._core.DivergedError, match="^summary"):
-        hes.prepare(vehicle).simulate_many(None, [{"payload_fraction": 0.5}])
+    for call in (lambda: hes.simulate(vehicle), lambda: hes.prepare(vehicle).simulate()):
+        assert api_refusal(call)[0] == message
 
 
 def test_a_sane_run_is_finite_everywhere():
@@ -206,9 +193,138 @@ def test_a_step_table_edited_to_nan_is_not_written(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_an_overflowing_vehicle_mass_is_an_error(repo, tmp_path):
+def test_an_overflowing_vehicle_mass_is_refused_by_its_range(repo, tmp_path):
     doc = json.loads((repo / "vehicles/generic_medium_truck_6p3l.json").read_text())
-    doc["vehicle"]["curb_mass_kg"] = doc["vehicle"]["max_payload_kg"] = 1.7e308  # their sum is inf
+    doc["vehicle"]["curb_mass_kg"] = doc["vehicle"]["max_payload_kg"] = 1.7e308  # their sum would be inf
     doc["vehicle"]["payload_fraction"] = 1.0
-    with pytest.raises(hes._core.DivergedError, match="is (nan|inf)"):
-        hes.simulate(doc, record_steps=False)
+    _, err = api_refusal(lambda: hes.simulate(doc, record_steps=False))
+    assert err.field == "vehicle.curb_mass_kg" and err.reason == "must lie in [100, 200000], got 1.7e+308"
+
+
+# --- rules 7-10: text and bytes, one error path, warnings, text summaries --------------------------
+
+WARN = {  # tests/data/warn/<file>: the field and the start of the warning each must give
+    "cycle.gear__gear_1_at_80_kmh.csv": "cycle.gear: the imposed gears turn the engine beyond its full-load curve",
+    "cycle.speed_kmh__idle_only.csv": "cycle.speed_kmh: the trace never moves",
+    "cycle.gear__neutral_while_accelerating.csv": "cycle.gear: neutral while the trace needs traction",
+    "cycle.altitude_m__noise.csv": "cycle.altitude_m: the altitude climbs",
+}
+
+
+@pytest.mark.parametrize("name, start", WARN.items())
+def test_suspicious_input_warns_on_stderr_and_in_summary_json(front_end, data_dir, tmp_path, name, start):
+    prog, command = front_end
+    cycle = data_dir / "warn" / name
+    p = run(command, "run", "--cycle", cycle, "--no-steps", "--quiet", "--out", tmp_path)
+    assert p.returncode == 0, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert any(line.startswith(f"{prog}: warning: {start}") for line in lines), lines
+    document = json.loads((tmp_path / "summary.json").read_text())
+    assert [f"{prog}: warning: {w}" for w in document["warnings"]] == lines
+    assert hes.simulate(cycle=cycle, record_steps=False).warnings == document["warnings"]
+    # --strict: exit 2, one line naming the field, nothing written
+    strict_out = tmp_path / "strict"
+    message = one_error_line(run(command, "run", "--cycle", cycle, "--strict", "--out", strict_out), prog, 2)
+    assert message.startswith(start.split(": ", 1)[0] + ": ") and message.endswith("[strict]")
+    assert not strict_out.exists()
+    _, err = api_refusal(lambda: hes.simulate(cycle=cycle, strict=True))
+    assert str(err) == message
+
+
+def test_gear_1_at_80_kmh_names_the_engine_speed_it_asks(data_dir):
+    # 80 km/h on the default truck in gear 1: v / r * i_fd * i_1, by hand from the vehicle file.
+    doc = json.loads(hes.default_vehicle_text())
+    r, fd, g1 = (doc["vehicle"]["tyre_dynamic_radius_m"], doc["final_drive"]["ratio"], doc["gearbox"]["gears"][0]["ratio"])
+    rpm = 80 / 3.6 / r * fd * g1 * 60 / (2 * math.pi)
+    w = hes.simulate(cycle=data_dir / "warn" / "cycle.gear__gear_1_at_80_kmh.csv", record_steps=False).warnings
+    assert f"worst gear 1 at 80.0 km/h: {rpm:.0f} rpm" in w[0], (w, rpm)
+    assert rpm > doc["engine"]["full_load_curve"]["speed_rpm"][-1]
+
+
+def test_a_clean_run_has_an_empty_warnings_list_and_strict_passes():
+    r = hes.simulate(record_steps=False, strict=True)
+    assert r.warnings == [] and r.document["warnings"] == []
+
+
+def test_a_run_that_never_moves_prints_grams_per_hour_not_zero_per_km(front_end, data_dir):
+    prog, command = front_end
+    p = run(command, "run", "--cycle", data_dir / "warn" / "cycle.speed_kmh__idle_only.csv", "--no-steps")
+    assert p.returncode == 0
+    cycle_line = next(line for line in p.stdout.splitlines() if line.strip().startswith("cycle"))
+    assert "g/h" in cycle_line and "g/km" not in cycle_line, cycle_line
+    r = hes.simulate(cycle=data_dir / "warn" / "cycle.speed_kmh__idle_only.csv", record_steps=False)
+    assert r.summary["co2_g"] > 0 and r.summary["co2_g_per_km"] is None
+    g_per_h = r.summary["co2_g"] / (r.summary["duration_s"] / 3600)
+    assert f"CO2 {g_per_h:7.2f} g/h" in cycle_line
+
+
+def test_a_given_downshift_threshold_is_kept_and_warned_not_lowered(repo):
+    doc = json.loads((repo / "vehicles/generic_medium_truck_6p3l.json").read_text())
+    doc["gearbox"]["gears"][2]["downshift_threshold"] = 0.9  # above the landing speed of an upshift from gear 2
+    r = hes.simulate(doc, record_steps=False)
+    assert any(w.startswith("gearbox.gears[2].downshift_threshold: 0.9 lies above") for w in r.warnings), r.warnings
+    assert hes.load_vehicle(doc)[0].shift_thresholds[2][1] == 0.9
+
+
+@pytest.mark.parametrize("args", [["--passengers", "2.5"], ["--passengers", "1e9"], ["--payload-fraction", "nan"]])
+def test_certify_refuses_loading_with_the_rule_of_hes_run(hes_command, args):
+    run_message = one_error_line(run(hes_command, "run", *args, "--quiet"), "hes", 2)
+    certify_message = one_error_line(run(hes_command, "certify", *args, "--quiet"), "hes", 2)
+    assert certify_message == run_message
+    field, value = args[0][2:].replace("-", "_"), float(args[1])
+    _, err = api_refusal(lambda: hes.certify(**{field: value}, record_steps=False))
+    assert str(err) == run_message
+
+
+def test_certify_strict_and_warnings(hes_command, data_dir):
+    cycle = data_dir / "warn" / "cycle.speed_kmh__idle_only.csv"
+    _, err = api_refusal(lambda: hes.certify(cycle=cycle, real_road=False, phase_boundaries_s=(200, 400), strict=True))
+    assert err.field == "cycle.speed_kmh" and err.reason.endswith("[strict]")
+
+
+def test_batch_refuses_loading_with_the_same_message():
+    frame = hes.batch([{"passengers": 2.5}, {"passengers": 3.0}])
+    assert frame["status"].tolist() == ["error", "ok"]
+    assert "passengers: must be a whole number in [0, 1000], got 2.5" in frame["error"][0]
+
+
+def test_non_utf8_path_and_non_utf8_bytes_give_one_printable_line(front_end, tmp_path, data_dir):
+    prog, command = front_end
+    odd = tmp_path / "caf\udce9.csv"  # a file name with the byte 0xE9 (not UTF-8)
+    with open(os.fsencode(odd), "wb") as f:
+        f.write((data_dir / "bad" / "cycle file__latin1_phase.csv").read_bytes())
+    p = subprocess.run([command, "run", "--cycle", os.fsencode(odd), "--quiet"], capture_output=True, timeout=120)
+    text = p.stderr.decode("utf-8")
+    assert p.returncode == 2 and len(text.strip().splitlines()) == 1 and "Traceback" not in text, text
+    assert text.strip() == f"{prog}: error: cycle file: is not valid UTF-8: byte 0xFC at line 2 (save the file as UTF-8)"
+    # the same file under a valid name that runs: the odd path itself is fine
+    good = tmp_path / "caf\udce9_ok.csv"
+    with open(os.fsencode(good), "wb") as f:
+        f.write(b"time_s,speed_kmh\n0,0\n10,20\n20,0\n")
+    p = subprocess.run([command, "run", "--cycle", os.fsencode(good), "--no-steps"], capture_output=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    p.stdout.decode("utf-8")
+
+
+def test_a_path_that_starts_with_a_brace_is_a_path(tmp_path, data_dir):
+    path = tmp_path / "{odd}.json"
+    path.write_bytes((data_dir / "small_vehicle.json").read_bytes())
+    r = hes.simulate(str(path), record_steps=False)
+    assert r.document["inputs"][0]["source"] == str(path)
+
+
+def test_a_huge_cell_gives_a_short_line_and_dev_zero_is_not_read_whole(front_end, tmp_path):
+    prog, command = front_end
+    cycle = tmp_path / "huge.csv"
+    cycle.write_text("time_s,speed_kmh\n0,0\n1," + "7" * 5_000_000 + "\n")
+    message = one_error_line(run(command, "run", "--cycle", cycle, "--quiet"), prog, 2)
+    assert message == "cycle.speed_kmh: not a number: a cell of 5000000 characters, line 3"
+    message = one_error_line(run(command, "run", "--cycle", "/dev/zero", "--quiet"), prog, 2)
+    assert message == 'cycle file: "/dev/zero" is larger than the input limit of 64 MiB'
+    _, err = api_refusal(lambda: hes.simulate(cycle="/dev/zero"))
+    assert str(err) == message
+
+
+def test_vecto_import_of_a_missing_job_says_the_job_is_missing(hes_command, tmp_path):
+    message = one_error_line(run(hes_command, "vecto", "import", tmp_path / "nope.vecto", "--out", tmp_path / "o"), "hes", 2)
+    assert message == f"job file: cannot open '{tmp_path / 'nope.vecto'}' (no such file)"

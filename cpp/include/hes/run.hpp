@@ -32,6 +32,7 @@ struct RunRequest {
     std::optional<std::string> cycle_path;    // not given: the embedded default; "" is refused
     LoadingOverride loading;
     Options options;
+    bool strict = false;  // warnings are errors (check_strict)
 };
 
 struct RunOutput {
@@ -39,7 +40,19 @@ struct RunOutput {
     Result result;
     std::vector<std::string> phase_names;
     std::vector<InputRecord> inputs;
+    std::vector<std::string> warnings;  // "field: reason", one per suspicious-but-valid condition (run_warnings)
 };
+
+// Suspicious-but-valid input shown by a finished run (docs/robustness.md, rule 9), each
+// "field: reason": the vehicle's own load-time warnings, imposed gears that put the engine
+// beyond its full-load curve or that it could not follow, neutral while the trace needs traction,
+// a run that never moves or covers less than half the trace, altitude noise that inflates the
+// grade energy, fuel-map lookups outside the map. Computed from the cycle and the result after
+// the run; the simulation itself is not changed.
+std::vector<std::string> run_warnings(const Vehicle& vehicle, const Cycle& cycle, const Result& result);
+// --strict / strict=True: a run with warnings is bad input (InputError naming the first
+// warning's field; the reason counts the others).
+void check_strict(const RunOutput& out);
 
 // Reads the files (or embedded defaults) and simulates.
 RunOutput run(const RunRequest& request);

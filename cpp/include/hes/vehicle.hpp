@@ -139,6 +139,9 @@ struct Vehicle {
     Gearbox gearbox;
     GearStage final_drive;
     Retarder retarder;
+    // Suspicious-but-valid input found while loading (docs/robustness.md, rule 9), "field: reason";
+    // a run adds them to its warnings.
+    std::vector<std::string> warnings;
 };
 
 // Per-wheel inertia from the tyre diameter D (m) when the file omits wheels_inertia_kgm2:

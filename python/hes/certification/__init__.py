@@ -31,13 +31,22 @@ def _input_error(e: _weighting.WeightingError):
 def _vehicle_source(vehicle: Any) -> tuple[dict, dict]:
     """The vehicle as a dict and its input record (role, source, sha256 of the bytes given)."""
     text, source = _api.vehicle_input(vehicle)
+    if not isinstance(vehicle, dict):
+        # The core reads the bytes first: its rules on encoding, duplicated keys and numbers beyond a
+        # double (docs/robustness.md) hold here too; a file that certification may complete (a
+        # missing CdA or RRC, eq. 22/23) gets past only that check.
+        try:
+            _core.load_vehicle_json(text)
+        except _core.InputError as e:
+            if not (e.reason.startswith("missing") and e.field in ("vehicle.cda_m2", "vehicle.rolling_resistance_coefficient")):
+                raise
     try:
-        data = json.loads(text.decode("utf-8", errors="replace"))
+        data = json.loads(text.decode("utf-8"))
     except ValueError:
-        _core.load_vehicle_json(text.decode("utf-8", errors="replace"))  # the core's one-line JSON error
+        _core.load_vehicle_json(text)  # the core's one-line JSON error
         raise
     if not isinstance(data, dict):
-        _core.load_vehicle_json(text.decode("utf-8", errors="replace"))
+        _core.load_vehicle_json(text)
     return data, {"role": "vehicle", "source": source, "sha256": hashlib.sha256(text).hexdigest()}
 
 
@@ -46,12 +55,8 @@ def _cycle_record(cycle: Any) -> dict | None:
         text = _core.default_cycle_csv()
         return {"role": "cycle", "source": "embedded:" + _core.default_cycle_name(), "sha256": hashlib.sha256(text).hexdigest()}
     if isinstance(cycle, (str, os.PathLike)):
-        try:
-            with open(cycle, "rb") as f:
-                text = f.read()
-        except OSError as e:
-            _core.raise_input_error("cycle file", f'cannot open "{os.fspath(cycle)}" ({e.strerror})')
-        return {"role": "cycle", "source": os.fspath(cycle), "sha256": hashlib.sha256(text).hexdigest()}
+        text = _api._read(cycle, "cycle")  # the size limit and messages of hes.simulate
+        return {"role": "cycle", "source": os.fsdecode(os.fspath(cycle)), "sha256": hashlib.sha256(text).hexdigest()}
     return None  # DataFrame or dict: the run's own digest (summary.json) records it
 
 
@@ -133,7 +138,7 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
             phase_boundaries_s: Sequence[float] | None = None, model: str = "paper",
             model_options: Mapping[str, Any] | None = None, record_steps: bool = True,
             real_road: bool = False,
-            altitude_smoothing_m: float = _cycles.DEFAULT_ALTITUDE_SMOOTHING_M) -> Certificate:
+            altitude_smoothing_m: float = _cycles.DEFAULT_ALTITUDE_SMOOTHING_M, strict: bool = False) -> Certificate:
     """Certifies `vehicle` on `cycle` (defaults: the embedded truck, the embedded demonstration
     cycle, which is NOT the regulatory K-WHVC trace).
 
@@ -146,6 +151,7 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
     real_road: the cycle is a measured log (speed + altitude or grade); its altitude is smoothed
     over altitude_smoothing_m metres (hes.cycles.real_road_cycle) and the three phases become
     optional (without them the whole-trip figure is reported, unweighted).
+    strict: raise hes.InputError when the run has warnings (Certificate.result.warnings lists them).
     """
     vehicle_dict, vehicle_record = _vehicle_source(vehicle)
     use22, use23 = _road_loads.terms(road_loads)
@@ -181,20 +187,8 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
             factor_set = _weighting.user_factor_set(factors)
         except _weighting.WeightingError as e:
             _input_error(e)
-    if payload_fraction is not None:
-        try:
-            ok = 0 <= float(payload_fraction) <= 1
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            _core.raise_input_error("payload_fraction", f"must be a number in [0, 1], got {payload_fraction!r}")
-    if passengers is not None:
-        try:
-            ok = int(passengers) == passengers and passengers >= 0
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            _core.raise_input_error("passengers", f"must be a whole number >= 0, got {passengers!r}")
+    # The loading overrides' rule and message of every front end (hes::check_loading).
+    _api._check_loading(payload_fraction, passengers)
     loading = _loading(vehicle_dict, core_vehicle, payload_fraction, passengers)
 
     road_record = {"option": road_loads if isinstance(road_loads, str) else "_".join(road_loads), "approximated": []}
@@ -237,7 +231,7 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
 
     result = simulate(sim_vehicle, sim_cycle, payload_fraction=loading["payload_fraction"],
                       passengers=loading["passengers"], record_steps=record_steps, model=model,
-                      model_options=model_options)
+                      model_options=model_options, strict=strict)
     fuel = sim_core.fuel
     if weighted_run:
         try:
@@ -293,6 +287,7 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
         "whole_cycle": {k: result.summary.get(k) for k in ("distance_km", "duration_s", "co2_g_per_km", "fuel_g_per_km",
                                                           "fuel_l_per_100km")},
         "run": {"options": result.document["options"], "vehicle": result.document["vehicle"]},
+        "warnings": result.warnings,
     }
     return Certificate(weighted=weighted, factor_set=factor_set, loading=loading, phases=phases, result=result,
                        document=document, vehicle_dict=sim_vehicle if isinstance(sim_vehicle, dict) else vehicle_dict,

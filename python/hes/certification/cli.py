@@ -22,7 +22,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--factors", default=None, metavar="U:R:M|TABLE2_NAME",
                    help="weighting factors over those of the vehicle type, e.g. 1:3:6 or truck_over_25t")
     p.add_argument("--payload-fraction", type=float, default=None, help="payload as a fraction of the maximum (standard 0.5)")
-    p.add_argument("--passengers", type=int, default=None, help="passengers at 65 kg each beyond the payload (standard 0)")
+    # A float, so that 2.5 or 1e9 reach the one loading rule (hes::check_loading) with its message.
+    p.add_argument("--passengers", type=float, default=None, help="passengers at 65 kg each beyond the payload (standard 0)")
     p.add_argument("--road-loads", default="measured", choices=_road_loads.CHOICES,
                    help="measured (the file's CdA and RRC) or the paper's approximations eq22 (rolling), eq23 (air drag)")
     p.add_argument("--phase-boundaries", nargs=2, type=float, default=None, metavar=("T1", "T2"),
@@ -35,6 +36,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--model", default="paper", help="model preset: paper (default) or vecto")
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE", help="model option over the preset (repeatable)")
     p.add_argument("--quiet", action="store_true", help="do not print the certificate summary")
+    p.add_argument("--strict", action="store_true",
+                   help="treat warnings (suspicious but valid input, docs/robustness.md) as errors: exit 2, nothing written")
 
 
 def _fmt(x, spec):
@@ -110,6 +113,7 @@ def certificate_text(c) -> str:
 def main(args) -> int:
     from . import certify
 
+    _core.check_loading(args.payload_fraction, args.passengers)  # before any file is read, as hes run
     options = {}
     for kv in args.option:
         key, eq, value = kv.partition("=")
@@ -120,7 +124,10 @@ def main(args) -> int:
                 passengers=args.passengers, road_loads=args.road_loads,
                 phase_boundaries_s=tuple(args.phase_boundaries) if args.phase_boundaries else None,
                 model=args.model, model_options=options, real_road=args.real_road,
-                altitude_smoothing_m=args.altitude_smoothing_m)
+                altitude_smoothing_m=args.altitude_smoothing_m, strict=args.strict)
+    from ..cli import report_warnings
+
+    report_warnings(c.result.warnings)
     if args.out:
         paths = c.write(args.out)
     if not args.quiet:

@@ -81,6 +81,10 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
     declaration folder (segment table, wheels, aux tables) is `declaration_dir`, else the
     environment variable HES_VECTO_DECLARATION. The job's references must stay inside its
     folder or the declaration folder unless allow_outside_refs."""
+    job_file = Path(job_path)
+    if not job_file.is_file():  # the job first: a missing job is not a missing declaration folder
+        why = "a folder, not a job file" if job_file.is_dir() else "no such file"
+        files.fail("job file", f"cannot open {files.show(job_path, 200)} ({why})")
     declaration_dir = declaration_dir or os.environ.get("HES_VECTO_DECLARATION")
     if not declaration_dir:
         files.fail("declaration", "a VECTO declaration folder is needed (segment table, wheels, aux tables): "

@@ -1,0 +1,116 @@
+// Text and bytes at the edges (docs/robustness.md, rule 7): messages that are one line of valid
+// UTF-8, input files read with a size limit, text inputs checked to be UTF-8.
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "hes/error.hpp"
+
+namespace hes {
+
+namespace {
+
+// Length of the valid UTF-8 sequence starting at s[i] (1..4), or 0 when it is not one (overlong
+// forms, surrogates and code points above U+10FFFF included).
+std::size_t utf8_length(const std::string& s, std::size_t i) {
+    const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
+    const unsigned char c = b(i);
+    if (c < 0x80) return 1;
+    std::size_t n;
+    unsigned lo = 0x80, hi = 0xBF;
+    if (c >= 0xC2 && c <= 0xDF) n = 2;
+    else if (c >= 0xE0 && c <= 0xEF) n = 3, lo = c == 0xE0 ? 0xA0 : 0x80, hi = c == 0xED ? 0x9F : 0xBF;
+    else if (c >= 0xF0 && c <= 0xF4) n = 4, lo = c == 0xF0 ? 0x90 : 0x80, hi = c == 0xF4 ? 0x8F : 0xBF;
+    else return 0;
+    if (i + n > s.size()) return 0;
+    if (b(i + 1) < lo || b(i + 1) > hi) return 0;
+    for (std::size_t k = 2; k < n; ++k)
+        if (b(i + k) < 0x80 || b(i + k) > 0xBF) return 0;
+    return n;
+}
+
+}  // namespace
+
+std::string number_text(double x) {
+    char buf[64];
+    const double a = std::abs(x);
+    const bool plain = a == 0 || (a >= 1e-4 && a < 1e15);
+    const auto r = plain ? std::to_chars(buf, buf + sizeof buf, x, std::chars_format::fixed) : std::to_chars(buf, buf + sizeof buf, x);
+    return std::string(buf, r.ptr);
+}
+
+std::string printable(const std::string& text, std::size_t max_bytes) {
+    std::string out;
+    out.reserve(std::min(text.size(), max_bytes) + 16);
+    std::size_t i = 0;
+    while (i < text.size()) {
+        const std::size_t n = utf8_length(text, i);
+        const unsigned char c = static_cast<unsigned char>(text[i]);
+        std::string piece;
+        const bool control = n == 1 && (c < 0x20 || c == 0x7F);
+        const bool c1 = n == 2 && c == 0xC2 && static_cast<unsigned char>(text[i + 1]) < 0xA0;  // U+0080..U+009F
+        if (n == 0 || control || c1) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\x%02X", c);
+            piece = buf;
+            i += 1;
+        } else {
+            piece = text.substr(i, n);
+            i += n;
+        }
+        if (out.size() + piece.size() > max_bytes) {
+            out += "... (" + std::to_string(text.size()) + " bytes)";
+            return out;
+        }
+        out += piece;
+    }
+    return out;
+}
+
+void check_utf8_text(const std::string& bytes, const std::string& field) {
+    auto starts = [&](const char* bom, std::size_t n) { return bytes.size() >= n && std::memcmp(bytes.data(), bom, n) == 0; };
+    if (starts("\xFF\xFE\x00\x00", 4) || starts("\x00\x00\xFE\xFF", 4))
+        throw InputError(field, "is UTF-32 text; save it as UTF-8");
+    if (starts("\xFF\xFE", 2) || starts("\xFE\xFF", 2)) throw InputError(field, "is UTF-16 text; save it as UTF-8");
+    std::size_t line = 1;
+    for (std::size_t i = 0; i < bytes.size();) {
+        const unsigned char c = static_cast<unsigned char>(bytes[i]);
+        if (c == 0)
+            throw InputError(field, "holds a NUL byte at line " + std::to_string(line) + " (a binary file, or UTF-16 without a "
+                                    "byte-order mark?); text input must be UTF-8");
+        const std::size_t n = utf8_length(bytes, i);
+        if (n == 0) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "0x%02X", c);
+            throw InputError(field, std::string("is not valid UTF-8: byte ") + buf + " at line " + std::to_string(line) +
+                                        " (save the file as UTF-8)");
+        }
+        if (c == '\n') ++line;
+        i += n;
+    }
+}
+
+std::string read_input_file(const std::string& path, const std::string& role) {
+    const std::string field = role + " file";
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) throw InputError(field, "\"" + path + "\" is a directory");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(field, "cannot open \"" + path + "\"");
+    // Read at most one byte more than the limit, so a device that never ends is not read to the end.
+    std::string bytes;
+    char buf[1 << 16];
+    while (in && bytes.size() <= kMaxInputBytes) {
+        in.read(buf, sizeof buf);
+        bytes.append(buf, static_cast<std::size_t>(in.gcount()));
+    }
+    if (bytes.size() > kMaxInputBytes)
+        throw InputError(field, "\"" + path + "\" is larger than the input limit of " + std::to_string(kMaxInputBytes >> 20) +
+                                    " MiB");
+    if (in.bad()) throw InputError(field, "cannot read \"" + path + "\"");
+    return bytes;
+}
+
+}  // namespace hes

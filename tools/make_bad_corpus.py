@@ -130,7 +130,7 @@ CASES: dict[str, bytes] = {
     "cycle.speed_kmh__twice.csv": cycle("0,0,0\n1,10,10\n", head="time_s,speed_kmh,speed_kmh\n"),
     "cycle.time_s__1e300.csv": cycle("0,0\n1e300,10\n"),
     "cycle.time_s__negative.csv": cycle("-5,0\n1,10\n"),
-    "cycle.time_s__step_of_a_millisecond.csv": cycle("0,0\n0.001,0\n1,10\n"),
+    "cycle.time_s__step_of_a_tenth_microsecond.csv": cycle("0,0\n0.0000001,0\n1,10\n"),
     "cycle.time_s__gap_of_two_hours.csv": cycle("0,0\n7200,0\n7201,10\n"),
     "cycle.time_s__one_sample.csv": cycle("0,0\n"),
     "cycle.grade_percent__sixty.csv": cycle("0,0,0\n1,10,60\n2,10,0\n", head="time_s,speed_kmh,grade_percent\n"),

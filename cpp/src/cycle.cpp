@@ -16,11 +16,12 @@ namespace {
 constexpr double kMaxSpeedKmh = 200.0;
 constexpr double kMaxGradePercent = 40.0;
 // The cycle format's other ranges (docs/cycle-format.md): a trace lasts at most 1e7 s (116
-// days) from a start in [0, 1e7] s, with steps of 0.01 s (100 Hz) to 3600 s; altitudes lie
+// days) from a start in [0, 1e7] s, with steps of 1 us to 3600 s (VECTO's own traces split steps
+// below 1 ms near stops; 1 us at 1e7 s still leaves 1e-13 of relative precision); altitudes lie
 // between the Dead Sea shore and above any road (-500 .. 9000 m); a phase label is at most 100
 // bytes of printable text.
 constexpr double kMaxTimeS = 1e7;
-constexpr double kMinStepS = 0.01, kMaxStepS = 3600.0;
+constexpr double kMinStepS = 1e-6, kMaxStepS = 3600.0;
 constexpr double kMinAltitudeM = -500.0, kMaxAltitudeM = 9000.0;
 constexpr std::size_t kMaxPhaseLabelBytes = 100;
 constexpr std::size_t kMaxNumberChars = 40;

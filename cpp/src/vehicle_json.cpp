@@ -195,8 +195,12 @@ Engine parse_engine(const json& j, const std::string& path) {
     if (fuel == "diesel") e.fuel = FuelType::Diesel, e.co2_per_fuel = kCo2PerDiesel;
     else if (fuel == "cng") e.fuel = FuelType::Cng, e.co2_per_fuel = kCo2PerCng;
     else throw InputError(join(path, "fuel"), "must be \"diesel\" or \"cng\", got \"" + fuel + "\"");
-    e.displacement_m3 = bounded(j, path, "displacement_cm3", 100.0, 50000.0) * 1e-6;
-    e.idle_speed = bounded(j, path, "idle_speed_rpm", 200.0, 2000.0) * kRpmToRadps;
+    const double displacement_cm3 = positive(j, path, "displacement_cm3");  // the sign first, with its own message
+    check_range(displacement_cm3, join(path, "displacement_cm3"), 100.0, 50000.0);
+    e.displacement_m3 = displacement_cm3 * 1e-6;
+    const double idle_rpm = positive(j, path, "idle_speed_rpm");
+    check_range(idle_rpm, join(path, "idle_speed_rpm"), 200.0, 2000.0);
+    e.idle_speed = idle_rpm * kRpmToRadps;
     // Default inertia: VECTO's declaration rule (1.3 + 0.41 + 0.27 V[l] kg m2), since the
     // displacement table of the paper (Supplementary Table A.5) is not published with it.
     e.inertia_kgm2 = bounded_or(j, path, "inertia_kgm2", 0.0, 100.0, 1.3 + 0.41 + 0.27 * e.displacement_m3 * 1e3);
@@ -205,13 +209,20 @@ Engine parse_engine(const json& j, const std::string& path) {
     const json& fl = object(j, path, "full_load_curve");
     check_keys(fl, fp, {"speed_rpm", "full_load_torque_nm", "drag_torque_nm"});
     auto fl_speed = numbers(fl, fp, "speed_rpm", kRpmToRadps, 0.0, kMaxShaftSpeedRpm);
-    auto fl_torque = numbers(fl, fp, "full_load_torque_nm", 1.0, 0.0, kMaxEngineTorqueNm);
-    auto drag = numbers(fl, fp, "drag_torque_nm", 1.0, -kMaxEngineTorqueNm, 0.0);
+    // The sign rules (full load >= 0, drag <= 0) first with their own messages, then the ranges.
+    auto fl_torque = numbers(fl, fp, "full_load_torque_nm");
+    auto drag = numbers(fl, fp, "drag_torque_nm");
     e.full_load_torque = Curve1D(fl_speed, fl_torque, join(fp, "full_load_torque_nm"));
     e.drag_torque = Curve1D(fl_speed, drag, join(fp, "drag_torque_nm"));
     for (std::size_t i = 0; i < fl_torque.size(); ++i) {
         if (fl_torque[i] < 0) throw InputError(join(fp, "full_load_torque_nm"), "must not be negative, item " + number_text(i));
         if (drag[i] > 0) throw InputError(join(fp, "drag_torque_nm"), "must not be positive, item " + number_text(i));
+        if (fl_torque[i] > kMaxEngineTorqueNm)
+            throw InputError(join(fp, "full_load_torque_nm"), "must lie in [0, " + shortest(kMaxEngineTorqueNm) + "], got " +
+                                                                  shortest(fl_torque[i]) + " at item " + number_text(i));
+        if (drag[i] < -kMaxEngineTorqueNm)
+            throw InputError(join(fp, "drag_torque_nm"), "must lie in [" + shortest(-kMaxEngineTorqueNm) + ", 0], got " +
+                                                             shortest(drag[i]) + " at item " + number_text(i));
         if (fl_speed[i] <= 0) throw InputError(join(fp, "speed_rpm"), "must be positive, item " + number_text(i));
     }
     if (fl_speed.front() > e.idle_speed + 1e-9)

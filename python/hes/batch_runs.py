@@ -96,13 +96,6 @@ def _number(value, field: str) -> float:
         _error(field, f"must be a number, got {type(value).__name__}")
 
 
-def _whole(value, field: str) -> int:
-    number = _number(value, field)
-    if not math.isfinite(number) or number != int(number):
-        _error(field, f"must be a whole number, got {value!r}")
-    return int(number)
-
-
 def _resolve(path, base_dir):
     path = os.fspath(path)
     if base_dir is not None and not os.path.isabs(path):
@@ -142,8 +135,13 @@ def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> 
             cycle = _resolve(cycle, base_dir)
         pf = None if get["payload_fraction"] is None else _number(get["payload_fraction"], field_of(i, "payload_fraction"))
         pax = None if get["passengers"] is None else _number(get["passengers"], field_of(i, "passengers"))
-        if pax is not None and float(pax).is_integer():  # checked with the loading rule per run (2.5, 1e9 refused there)
+        if pax is not None and float(pax).is_integer():  # the range is checked per run (hes::check_loading)
             pax = int(pax)
+        elif pax is not None:  # not a whole number: a malformed run, refused up front with the rule's own reason
+            try:
+                _core.check_loading(None, pax)
+            except _core.InputError as e:
+                _error(field_of(i, "passengers"), e.reason)
         model = "paper" if get["model"] is None else get["model"]
         if not isinstance(model, str):
             _error(field_of(i, "model"), f"must be a preset name, got {type(model).__name__}")

@@ -191,7 +191,7 @@ TEST(Robustness, CycleNumbersAreDecimalAndInRange) {
     EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1,inf\n"), "cycle.speed_kmh: not a decimal number: \"inf\", line 3");
     EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1,1e309\n"), "cycle.speed_kmh: number out of range: \"1e309\", line 3");
     EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1e300,0\n"), "cycle.time_s: must lie in [0, 10000000] s, got 1e+300, row 2");
-    EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n0.001,0\n"), "cycle.time_s: steps must last 0.01 to 3600 s, got 0.001 s, row 2");
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh\n0,0\n1e-7,0\n"), "cycle.time_s: steps must last 1e-06 to 3600 s, got 1e-07 s, row 2");
     const std::string huge(5000000, '7');
     const std::string m = cycle_refusal("time_s,speed_kmh\n0,0\n1," + huge + "\n");
     EXPECT_EQ(m, "cycle.speed_kmh: not a number: a cell of 5000000 characters, line 3");

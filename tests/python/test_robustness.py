@@ -250,8 +250,8 @@ def test_a_run_that_never_moves_prints_grams_per_hour_not_zero_per_km(front_end,
     prog, command = front_end
     p = run(command, "run", "--cycle", data_dir / "warn" / "cycle.speed_kmh__idle_only.csv", "--no-steps")
     assert p.returncode == 0
-    cycle_line = next(line for line in p.stdout.splitlines() if line.strip().startswith("cycle"))
-    assert "g/h" in cycle_line and "g/km" not in cycle_line, cycle_line
+    cycle_line = next(line for line in p.stdout.splitlines() if line.strip().startswith("cycle") and "sha256" not in line)
+    assert "g/h" in cycle_line and "g/km" not in cycle_line and "does not move" in cycle_line, cycle_line
     r = hes.simulate(cycle=data_dir / "warn" / "cycle.speed_kmh__idle_only.csv", record_steps=False)
     assert r.summary["co2_g"] > 0 and r.summary["co2_g_per_km"] is None
     g_per_h = r.summary["co2_g"] / (r.summary["duration_s"] / 3600)
@@ -283,9 +283,11 @@ def test_certify_strict_and_warnings(hes_command, data_dir):
 
 
 def test_batch_refuses_loading_with_the_same_message():
-    frame = hes.batch([{"passengers": 2.5}, {"passengers": 3.0}])
+    frame = hes.batch([{"passengers": 1e9}, {"passengers": 3.0}])  # out of range: that run's error
     assert frame["status"].tolist() == ["error", "ok"]
-    assert "passengers: must be a whole number in [0, 1000], got 2.5" in frame["error"][0]
+    assert "passengers: must be a whole number in [0, 1000], got 1000000000" in frame["error"][0]
+    _, err = api_refusal(lambda: hes.batch([{"passengers": 2.5}]))  # not whole: a malformed run list
+    assert err.field == "runs[0].passengers" and err.reason == "must be a whole number in [0, 1000], got 2.5"
 
 
 def test_non_utf8_path_and_non_utf8_bytes_give_one_printable_line(front_end, tmp_path, data_dir):

@@ -46,14 +46,33 @@ def test_the_corpus_has_at_least_80_cases_and_every_file_is_listed():
     assert on_disk <= listed, sorted(on_disk - listed)
 
 
+def run_hes_in_process(args, capsys):
+    """`hes` in this process (hes.cli.main, what the console script calls): the Python start-up of
+    a process per case would cost ~1 s each; the real `hes` process is run for a sample below."""
+    from hes import cli
+
+    capsys.readouterr()
+    try:
+        code = cli.main(list(map(str, args)))
+    except SystemExit as e:  # argparse's own errors
+        code = e.code
+    return code, capsys.readouterr().err
+
+
 @pytest.mark.parametrize("case", CASES, ids=[f'{c["case"]} {c["args"]}'.strip() for c in CASES])
-def test_a_case_gives_its_exit_code_and_message_from_every_front_end(case, hes_command, hes_cli_command):
+def test_a_case_gives_its_exit_code_and_message_from_every_front_end(case, hes_command, hes_cli_command, capsys):
     args, path = case_args(case)
     code = int(case["exit"])
-    for prog, command in (("hes", hes_command), ("hes_cli", hes_cli_command)):
-        p = subprocess.run([command, *map(str, args), "--quiet"], capture_output=True, timeout=120)
-        stderr = p.stderr.decode("utf-8")  # must be UTF-8 (rule 7)
-        assert p.returncode == code, (prog, p.returncode, stderr)
+    sample = CASES.index(case) % 10 == 0  # every tenth case through a real `hes` process too
+    for prog, command in (("hes", hes_command), ("hes_cli", hes_cli_command), ("hes", None)):
+        if command is None:
+            returncode, stderr = run_hes_in_process([*args, "--quiet"], capsys)
+        elif prog == "hes" and not sample:
+            continue
+        else:
+            p = subprocess.run([command, *map(str, args), "--quiet"], capture_output=True, timeout=120)
+            returncode, stderr = p.returncode, p.stderr.decode("utf-8")  # must be UTF-8 (rule 7)
+        assert returncode == code, (prog, returncode, stderr)
         lines = stderr.strip().splitlines()
         assert len(lines) == 1 and "Traceback" not in stderr, (prog, stderr)
         assert lines[0] == f"{prog}: error: {message(case)}", (prog, lines[0])

@@ -173,7 +173,7 @@ Engine parse_engine(const json& j, const std::string& path) {
 
     const std::string fp = join(path, "full_load_curve");
     const json& fl = object(j, path, "full_load_curve");
-    check_keys(fl, fp, {"speed_rpm", "full_load_torque_nm", "drag_torque_nm"});
+    check_keys(fl, fp, {"speed_rpm", "full_load_torque_nm", "drag_torque_nm", "pt1_s"});
     auto fl_speed = numbers(fl, fp, "speed_rpm", kRpmToRadps);
     auto fl_torque = numbers(fl, fp, "full_load_torque_nm");
     auto drag = numbers(fl, fp, "drag_torque_nm");
@@ -186,6 +186,13 @@ Engine parse_engine(const json& j, const std::string& path) {
     }
     if (fl_speed.front() > e.idle_speed + 1e-9)
         throw InputError(join(fp, "speed_rpm"), "must start at or below the idle speed");
+    if (fl.contains("pt1_s")) {  // VECTO's PT1 column (used by VECTO's shift strategy only)
+        const auto pt1 = numbers(fl, fp, "pt1_s");
+        if (pt1.size() != fl_speed.size()) throw InputError(join(fp, "pt1_s"), "must have one value per speed_rpm");
+        for (std::size_t i = 0; i < pt1.size(); ++i)
+            if (!(pt1[i] > 0 && pt1[i] <= 10)) throw InputError(join(fp, "pt1_s"), "must lie in (0, 10] s, item " + std::to_string(i));
+        e.pt1_s = Curve1D(fl_speed, pt1, join(fp, "pt1_s"));
+    }
     e.max_speed = fl_speed.back();
     rated_point(e.full_load_torque, e.rated_speed, e.max_power_w);
     if (e.rated_speed <= e.idle_speed) throw InputError(fp, "maximum power must lie above the idle speed");

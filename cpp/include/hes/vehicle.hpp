@@ -84,6 +84,7 @@ struct Engine {
     double inertia_kgm2 = 0;
     Curve1D full_load_torque;  // Nm over rad/s
     Curve1D drag_torque;       // Nm (negative) over rad/s
+    Curve1D pt1_s;             // full-load build-up time constant (s) over rad/s; empty: not given
     RowMap fuel_map;           // kg/s over (rad/s, Nm)
     double whtc_urban = 1, whtc_rural = 1, whtc_motorway = 1;
     double co2_per_fuel = 0;   // kg CO2 per kg fuel (carbon balance)

@@ -28,6 +28,7 @@ public:
         if (poly_.size() != p.gears.size()) throw InputError("model.shift_strategy", "vehicle prepared without shift polygons");
         ti_ = gb_.traction_interruption_s;
         emergency_up_ = 1.2 * e_.rated_speed - 0.2 * e_.idle_speed;
+        aux_w_ = prev_power_ = p.engine.aux_power_w;
     }
 
     // Polygons and timing (tests and reports).
@@ -43,6 +44,7 @@ public:
         if (t0 == t0) rest_at_ = t0;
         if (gear_ != 0) last_gear_ = gear_;
         if (next_gear_ != 0) last_gear_ = next_gear_;
+        prev_power_ = aux_w_, prev_dt_ = 0.5;
         gear_ = next_gear_ = 0;
     }
     int full_load_exceeded_steps() const { return 0; }
@@ -52,6 +54,14 @@ public:
 
     template <class Driver>
     bool step(Powertrain& s, Driver& driver, const StepInput& in, double& v1, OperatingPoint& op) {
+        const bool shifted = decide_and_solve(s, driver, in, v1, op);
+        prev_power_ = op.p_engine, prev_dt_ = in.dt;  // the PT1 full load of the next step
+        return shifted;
+    }
+
+private:
+    template <class Driver>
+    bool decide_and_solve(Powertrain& s, Driver& driver, const StepInput& in, double& v1, OperatingPoint& op) {
         const double t0 = in.t0, v0 = in.v0, dt = in.dt;
         if (next_gear_ != 0) {  // in a traction interruption
             if (t0 + 0.5 * dt < engage_at_ - 1e-9) {
@@ -126,6 +136,7 @@ public:
         return shifted;
     }
 
+public:
     // The nearest gear (current first, then lower, then higher) where the engine can deliver.
     int feasible_gear(Powertrain& s, double v0, double v1, double dt, const Slope& grade, int preferred, OperatingPoint& out) {
         const int n = s.gears();
@@ -192,11 +203,12 @@ private:
                 s.solve_into(q, in.v0, v1, in.dt, *in.grade, g);
                 if (!gb_.skip_gears) break;
             }
-            // 5. Early upshift: one more gear if it stays above its down line with the reserve.
+            // 5. Early upshift: one more gear if it stays above its down line with the reserve
+            // of the dynamic (PT1) full load, as VECTO takes it; stationary without a PT1 curve.
             if (gb_.early_upshift && g < n) {
                 OperatingPoint r;
                 s.solve_into(r, in.v0, v1, in.dt, *in.grade, g + 1);
-                const double p_fld = r.full_load * r.engine_speed;
+                const double p_fld = dynamic_full_load_power(r.full_load * r.engine_speed, r.engine_speed);
                 if (r.clutch == kClutchEngaged && r.gearbox_input_speed >= e_.idle_speed && p_fld > 0 &&
                     !poly_[g].below_down(r.gearbox_input_speed, input_torque(r)) && 1 - r.p_engine / p_fld >= kReserve) {
                     ++g;
@@ -207,6 +219,16 @@ private:
         // 6. Clutch guard.
         if (g != gear_ && g > 1 && norm(q.gearbox_input_speed) < kClutchGuardNorm) --g;
         return g;
+    }
+
+    // VECTO's PT1 full load (notes 4.7): the stationary power approached from the previous step's
+    // power with the time constant at this speed over the previous step's length, at least the
+    // full-load power at idle.
+    double dynamic_full_load_power(double p_stat, double w) const {
+        if (e_.pt1_s.x().empty() || prev_power_ >= p_stat) return p_stat;
+        const double tau = e_.pt1_s(w);
+        const double p_idle = e_.full_load_torque(e_.idle_speed) * e_.idle_speed;
+        return std::max(p_idle, p_stat - (p_stat - prev_power_) * std::exp(-prev_dt_ / tau));
     }
 
     // Whether gear g carries the demand of holding the present speed (or of the wished lower one),
@@ -303,6 +325,7 @@ private:
     bool started_ = false;
     double engage_at_ = 0, engaged_at_ = -std::numeric_limits<double>::infinity();
     double rest_at_ = std::numeric_limits<double>::quiet_NaN();  // start of the last standstill step
+    double aux_w_ = 0, prev_power_ = 0, prev_dt_ = 0.5;           // the previous step's engine power and length
 };
 
 }  // namespace hes

@@ -166,7 +166,8 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
                     "idle_speed_rpm": float(eng["IdlingSpeed"]),
                     "inertia_kgm2": inertia,
                     "full_load_curve": {k: [float(x) for x in job.full_load[k]]
-                                        for k in ("speed_rpm", "full_load_torque_nm", "drag_torque_nm")},
+                                        for k in ("speed_rpm", "full_load_torque_nm", "drag_torque_nm", "pt1_s")
+                                        if k in job.full_load},
                     "fuel_map": _rows(job.fuel_map, "speed_rpm", "torque_nm", "fuel_g_per_h"),
                     "whtc_correction": {"urban": float(eng["WHTC-Urban"]), "rural": float(eng["WHTC-Rural"]),
                                         "motorway": float(eng["WHTC-Motorway"])},

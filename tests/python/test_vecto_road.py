@@ -128,10 +128,11 @@ def test_g_per_km_over_our_own_distance(comparison_301):
         for c in r.co2_g_per_km:
             assert r.co2_g_per_km[c] * r.distance_km[c] == pytest.approx(r.co2_g[c], rel=1e-12)
             assert r.co2_g_per_vecto_km[c] * r.vecto_distance_km == pytest.approx(r.co2_g[c], rel=1e-12)
-    # Long Haul reference with our shifts falls behind (our fallback's hunt, issue 8 cause 2):
-    # it drives less than the trace, and its g/km over its own distance is above the per-VECTO-km figure.
+    # Long Haul reference with our shifts fell 20 m behind the trace before the full-load fallback
+    # fix (issue 8 cause 2, the hunt between two gears); now it keeps within 10 m of it, and its
+    # g/km over its own (still shorter) distance stays above the per-VECTO-km figure.
     r = next(r for r in comparison_301.runs if (r.mission, r.loading) == ("LongHaul", "reference"))
-    assert r.distance_km["vecto_own_shifts"] < r.vecto_trace_distance_km - 0.01
+    assert abs(r.distance_km["vecto_own_shifts"] - r.vecto_trace_distance_km) < 0.01
     assert r.co2_g_per_km["vecto_own_shifts"] > r.co2_g_per_vecto_km["vecto_own_shifts"]
     assert any("LongHaul reference, vecto_own_shifts" in w and "below VECTO's trace" in w for w in comparison_301.warnings())
 

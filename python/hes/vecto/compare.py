@@ -414,7 +414,7 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
     job_path, results_dir = Path(job_path), Path(results_dir)
     if not results_dir.is_dir():
         files.fail(str(results_dir), "results folder not found")
-    configs = list(configurations or CONFIGURATIONS)
+    configs = list(configurations or CONFIGURATIONS_BY_SHIFT_STRATEGY["hes"])  # the four on request
     unknown = [c for c in configs if c not in CONFIGURATIONS]
     if unknown:
         files.fail("configurations", f"unknown {unknown[0]!r} (known: {', '.join(CONFIGURATIONS)})")

@@ -42,11 +42,8 @@ std::string header_key(const std::string& cell) {
     return trim(out);
 }
 
-std::string printable(const std::string& s) {
-    std::string out;
-    for (unsigned char c : s.substr(0, 40)) out += (c >= 32 && c < 127) ? static_cast<char>(c) : '?';
-    return out;
-}
+// A header key in a message: the shared rule (hes/error.hpp), cut at 40 bytes.
+std::string shown_key(const std::string& s) { return hes::printable(s, 40); }
 
 // A CSV text as header keys and numeric rows; '#' comments, blank lines skipped.
 struct Table {
@@ -86,7 +83,7 @@ Table read_table(const std::string& text, const std::string& source) {
             errno = 0;
             const double v = std::strtod(s.c_str(), &end);
             if (s.empty() || end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v))
-                throw InputError(source + "." + printable(t.keys[k]), "not a number: \"" + printable(s) + "\"" + at);
+                throw InputError(source + "." + shown_key(t.keys[k]), "not a number: \"" + printable(s) + "\"" + at);
             t.columns[k].push_back(v);
         }
         t.lines.push_back(line_no);
@@ -179,8 +176,8 @@ AccelerationLimits parse_vacc_csv(const std::string& text, const std::string& so
     for (std::size_t k = 0; k < t.keys.size(); ++k) {
         const std::string key = lower(t.keys[k]);
         int* slot = key == "v" ? &cv : key == "acc" ? &ca : key == "dec" ? &cd : nullptr;
-        if (!slot) throw InputError(source + "." + printable(t.keys[k]), "unknown acceleration-limit column (v, acc, dec)");
-        if (*slot >= 0) throw InputError(source + "." + printable(t.keys[k]), "column appears twice");
+        if (!slot) throw InputError(source + "." + shown_key(t.keys[k]), "unknown acceleration-limit column (v, acc, dec)");
+        if (*slot >= 0) throw InputError(source + "." + shown_key(t.keys[k]), "column appears twice");
         *slot = static_cast<int>(k);
     }
     if (cv < 0) throw InputError(source + ".v", "column missing");
@@ -276,7 +273,7 @@ DistanceCycle parse_vdri_csv(const std::string& text, const std::string& source)
     int cs = -1, cv = -1, cg = -1, ch = -1, cstop = -1, cp = -1;
     for (std::size_t k = 0; k < t.keys.size(); ++k) {
         const std::string key = lower(t.keys[k]);
-        const std::string shown = printable(t.keys[k]);
+        const std::string shown = shown_key(t.keys[k]);
         if (key.rfind("aux_", 0) == 0 || key == "n" || key == "gear") continue;  // read, not used (as VECTO's declaration driver)
         if (key == "vair_res" || key == "vair_beta")
             throw InputError(source + "." + shown, "side wind per row (engineering mode) is not modelled by HES");

@@ -271,7 +271,7 @@ def test_compare_missions_runs_vectos_loading_when_none_of_ours_is_it(tmp_path):
     assert first.run == "city_a_at_4000kg" and first.loading_kg == 4000
     assert any("run at VECTO's loading 4000.00 kg" in w for w in first.warnings)
     mine = c.job_run.summary.set_index("run")
-    assert mine.loading["city_a_at_4000kg", "total_mass_kg"] == 7000 + 7500 + 4000
+    assert mine.loc["city_a_at_4000kg", "total_mass_kg"] == 7000 + 7500 + 4000
     # 6 t less to accelerate: less CO2 per km than the job's own run at 10000 kg.
     assert first.ours["co2_g_per_km"] < ours.set_index("run").loc["city_a", "co2_g_per_km"]
     assert c.not_in_vecto == ["city_a"]
@@ -330,12 +330,12 @@ def test_40t_missions_against_vecto_301_run_by_run():
     assert c.vecto_version == "3.0.1" and len(c.runs) == 6 and not c.excluded and not c.not_in_vecto
     for r in c.runs:
         assert abs(r.difference_percent("distance_km")) <= 0.1, r
-    # Measured with our shift strategy (docs/vecto.md, "Missions from the job alone"): every run's
-    # driving time within 1.2 %, CO2 within 2.4 %, mean 0.79 %. The targets (1.0 % on every
-    # run, mean 0.5 %) are not met on Regional Delivery reference/full; these bounds catch a regression.
+    # The CO2 targets: within 1.0 % of VECTO 3.0.1 on every run, mean absolute error <= 0.5 %
+    # (measured 0.73 % max, 0.37 % mean; docs/vecto.md). Driving time: measured up to 1.36 % short
+    # of VECTO's (the 1 % target is missed on three runs); 1.5 % catches a regression.
+    assert c.max_absolute_error_percent() <= 1.0
+    assert c.mean_absolute_error_percent() <= 0.5
     assert max(abs(r.difference_percent("time_s")) for r in c.runs) <= 1.5
-    assert c.max_absolute_error_percent() <= 2.5
-    assert c.mean_absolute_error_percent() <= 1.0
 
 
 @needs_reference

@@ -158,6 +158,10 @@ def plan_job(job_path, declaration_dir=None, *, missions=None, loadings=None, al
 
 
 def _plan_declaration(job_path, declaration_dir, missions, loadings, allow_outside_refs) -> JobPlan:
+    if not (declaration_dir or os.environ.get("HES_VECTO_DECLARATION")):
+        files.fail("--declaration", f"{files.file_name(job_path)} is a declaration job: its missions come from VECTO's "
+                                    f"declaration folder (segment table, mission cycles, aux tables); pass --declaration "
+                                    f"DIR or set HES_VECTO_DECLARATION")
     imported = importer.load_job(job_path, declaration_dir, allow_outside_refs=allow_outside_refs)
     declaration_dir = Path(declaration_dir or os.environ.get("HES_VECTO_DECLARATION"))
     runs = []

@@ -13,6 +13,7 @@ option(HES_BUILD_TESTS "Build the C++ tests (ctest)" ON)
 option(HES_BUILD_CLI "Build the hes_cli binary" ON)
 option(HES_BUILD_PYTHON "Build the pybind11 module hes._core" OFF)
 option(HES_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(HES_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang; the core with address and undefined-behaviour sanitizers)" OFF)
 if(SKBUILD)
   set(HES_BUILD_PYTHON ON)
   set(HES_BUILD_TESTS OFF)
@@ -20,6 +21,16 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.9 REQUIRED)
+
+if(HES_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HES_FUZZ needs clang (libFuzzer): cmake -DCMAKE_CXX_COMPILER=clang++ (scripts/install-fuzz.sh)")
+  endif()
+  set(HES_BUILD_TESTS OFF)
+  set(HES_BUILD_CLI OFF)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 if(HES_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
@@ -41,6 +52,21 @@ hes_bytes(${HES_DEFAULT_VEHICLE_FILE} HES_VEHICLE_BYTES)
 hes_bytes(${HES_DEFAULT_CYCLE_FILE} HES_CYCLE_BYTES)
 configure_file(cpp/src/embedded_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_data.cpp @ONLY)
 
+# The build id recorded in every result (summary.json tool.build_id): a digest of the source
+# files that make the results (cmake/build_id.cmake), recomputed whenever one of them changes.
+file(GLOB_RECURSE HES_BUILD_ID_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
+  cpp/*.cpp cpp/*.hpp cpp/*.in python/hes/*.py)
+list(APPEND HES_BUILD_ID_FILES CMakeLists.txt cmake/build_id.cmake pyproject.toml
+  vehicles/generic_medium_truck_6p3l.json cycles/hes_demo_3phase.csv)
+list(TRANSFORM HES_BUILD_ID_FILES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE HES_BUILD_ID_DEPENDS)
+set(HES_BUILD_COMPILER "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_BUILD_TYPE}")
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/build_id.cpp
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR} "-DFILES=${HES_BUILD_ID_FILES}"
+          "-DCOMPILER=${HES_BUILD_COMPILER}" -DOUT=${CMAKE_CURRENT_BINARY_DIR}/build_id.cpp
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/build_id.cmake
+  DEPENDS ${HES_BUILD_ID_DEPENDS}
+  COMMENT "Build id from the source files" VERBATIM)
+
 add_library(hes_core STATIC
   cpp/src/lookup/curve.cpp
   cpp/src/lookup/row_map.cpp
@@ -53,7 +79,8 @@ add_library(hes_core STATIC
   cpp/src/run.cpp
   cpp/src/sha256.cpp
   cpp/src/lookup/triangulated_map.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/embedded_data.cpp)
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_data.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/build_id.cpp)
 add_library(hes::core ALIAS hes_core)
 set_target_properties(hes_core PROPERTIES EXPORT_NAME core OUTPUT_NAME hes_core)
 target_include_directories(hes_core PUBLIC
@@ -101,9 +128,13 @@ else()
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hes)
 endif()
 
-if(NOT SKBUILD)
+if(NOT SKBUILD AND NOT HES_FUZZ)
   add_executable(hes_bench benchmarks/bench_core.cpp)
   target_link_libraries(hes_bench PRIVATE hes::core)
+endif()
+
+if(HES_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 if(HES_BUILD_TESTS)

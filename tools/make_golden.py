@@ -14,6 +14,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import sys
 import tempfile
 
@@ -108,8 +109,17 @@ def digest(vehicle, cycle, model, options) -> dict:
     r = hes.simulate(vehicle, cycle, model=model, model_options=options)
     with tempfile.TemporaryDirectory() as d:
         r.write(d)
-        return {name: hashlib.sha256((pathlib.Path(d) / name).read_bytes()).hexdigest()
+        return {name: hashlib.sha256(without_build(name, (pathlib.Path(d) / name).read_bytes())).hexdigest()
                 for name in ("summary.json", "steps.csv")}
+
+
+def without_build(name: str, data: bytes) -> bytes:
+    """summary.json without the tool's build_id and compiler: the build id changes with every source
+    edit by design (it is a digest of the source), so the golden hashes cover the numbers and the
+    rest of the document, not the build that made them."""
+    if name != "summary.json":
+        return data
+    return re.sub(rb',\n    "(build_id|compiler)": "[^"\n]*"', b"", data, count=2)
 
 
 def write_hashes() -> None:

@@ -54,6 +54,8 @@ nlohmann::json to_json(const py::handle& o, const std::string& path) {
 
 void register_inputs(py::module_& m) {
     m.def("version", &hes::version);
+    m.def("build_id", &hes::build_id);
+    m.def("build_compiler", &hes::build_compiler);
     m.def("sha256_hex", [](py::bytes b) { return hes::sha256_hex(std::string(b)); });
     m.def("default_vehicle_json", [] { return py::bytes(hes::default_vehicle_json()); });
     m.def("default_cycle_csv", [] { return py::bytes(hes::default_cycle_csv()); });

@@ -163,6 +163,7 @@ RunOutput run_prepared(const PreparedVehicle& prepared, const Cycle& cycle, std:
     }
     out.phase_names = cycle.phase_names;
     out.inputs = std::move(inputs);
+    out.variant = variant;
     check_finite(out);
     return out;
 }
@@ -176,7 +177,10 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
     o.vehicle = *prepared.vehicle;
     for (std::size_t i = 0; i < results.size(); ++i) {
         const std::size_t c = cycles.size() == 1 ? 0 : i;
-        if (!variants.empty()) o.vehicle = apply_variant(*prepared.vehicle, variants[variants.size() == 1 ? 0 : i]);
+        if (!variants.empty()) {
+            o.variant = variants[variants.size() == 1 ? 0 : i];
+            o.vehicle = apply_variant(*prepared.vehicle, o.variant);
+        }
         o.result = std::move(results[i]);
         o.phase_names = cycles[c]->phase_names;
         o.inputs = {vehicle_input, cycle_inputs[c]};
@@ -255,7 +259,7 @@ std::string summary_json(const RunOutput& out) {
     const Vehicle& v = out.vehicle;
     const Result& r = out.result;
     json j;
-    j["tool"] = {{"name", "hes"}, {"version", version()}};
+    j["tool"] = {{"name", "hes"}, {"version", version()}, {"build_id", build_id()}, {"compiler", build_compiler()}};
     json inputs = json::array();
     for (const auto& in : out.inputs) inputs.push_back({{"role", in.role}, {"source", in.source}, {"sha256", in.sha256}});
     j["inputs"] = inputs;
@@ -268,6 +272,14 @@ std::string summary_json(const RunOutput& out) {
     json model = json::object();
     for (const auto& [key, value] : describe(r.options.model)) model[key] = value;
     j["options"]["model"] = model;
+    // A prepared vehicle's variant changes the vehicle beyond its file: recorded so that the run can
+    // be repeated (hes verify). Only what it changes; payload and passengers are above.
+    json variant = json::object();
+    if (out.variant.cda_m2 > 0) variant["cda_m2"] = out.variant.cda_m2;
+    if (out.variant.rolling_resistance_coefficient > 0)
+        variant["rolling_resistance_coefficient"] = out.variant.rolling_resistance_coefficient;
+    if (out.variant.final_drive_ratio > 0) variant["final_drive_ratio"] = out.variant.final_drive_ratio;
+    if (!variant.empty()) j["options"]["variant"] = variant;
     j["vehicle"] = {{"name", v.name},
                     {"category", to_string(v.category)},
                     {"fuel", to_string(v.engine.fuel)},

@@ -359,10 +359,12 @@ Vehicle load_vehicle_json(const std::string& json_text) {
     json root;
     try {
         root = json::parse(json_text, nullptr, true, /*ignore_comments=*/false);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // parse_error; out_of_range 406 for a number beyond a double (2e308)
         std::string what = e.what();
-        const auto pos = what.find("parse error");
-        throw InputError("vehicle file", "not valid JSON (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
+        const auto pos = what.find("parse error"), tag = what.find("] ");
+        throw InputError("vehicle file", "not valid JSON (" +
+                                             (pos != std::string::npos ? what.substr(pos)
+                                              : tag != std::string::npos ? what.substr(tag + 2) : what) + ")");
     }
     return load_vehicle_document(root);
 }

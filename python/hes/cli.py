@@ -60,10 +60,10 @@ def _parser() -> argparse.ArgumentParser:
 
 def _command_modules():
     """Subcommands that live in their own modules: each has add_parser(subparsers) and main(args)."""
-    from . import batch_cli, fleet, validation_cli
+    from . import batch_cli, fleet, validation_cli, verify
     from .certification import cli as certify
 
-    return {"fleet": fleet, "certify": certify, "batch": batch_cli, "validate": validation_cli}
+    return {"fleet": fleet, "certify": certify, "batch": batch_cli, "validate": validation_cli, "verify": verify}
 
 
 def _vecto(args) -> int:

@@ -12,6 +12,10 @@
 namespace hes {
 
 const char* version();
+// The build: a digest of the source files that make the results (cmake/build_id.cmake; the same
+// source gives the same id) and the compiler and build type. summary.json records both.
+const char* build_id();
+const char* build_compiler();
 std::string sha256_hex(const std::string& bytes);
 
 // The embedded default vehicle (JSON) and demonstration cycle (CSV), compiled in from
@@ -39,6 +43,7 @@ struct RunOutput {
     Result result;
     std::vector<std::string> phase_names;
     std::vector<InputRecord> inputs;
+    Variant variant;  // a prepared vehicle's variant (run_prepared, summaries_many); summary.json records what it changes
 };
 
 // Reads the files (or embedded defaults) and simulates.

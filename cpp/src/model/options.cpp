@@ -1,4 +1,5 @@
 // Model options: presets, KEY=VALUE parsing and describe(), all generated from HES_MODEL_OPTIONS.
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -54,10 +55,10 @@ std::string format(E value) {
     return "?";
 }
 
-std::string format(double value) {
+std::string format(double value) {  // the shortest text that reads back to the same double (hes verify re-runs from it)
     char text[32];
-    std::snprintf(text, sizeof text, "%g", value);
-    return text;
+    const auto r = std::to_chars(text, text + sizeof text, value);
+    return std::string(text, r.ptr);
 }
 
 }  // namespace

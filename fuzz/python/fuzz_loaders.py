@@ -1,0 +1,95 @@
+"""atheris harnesses for the Python loaders (run by scripts/fuzz.sh):
+
+    python fuzz/python/fuzz_loaders.py native CORPUS_DIR... [-max_total_time=60]
+    python fuzz/python/fuzz_loaders.py vecto  CORPUS_DIR... [-max_total_time=60]
+    python fuzz/python/fuzz_loaders.py seeds  OUT_DIR   # seeds from ../shared/reference/vecto, when present
+
+native: the first byte picks vehicle or cycle, the rest is written to a file that goes through the
+API as a user's file does (hes.simulate(vehicle=path) / hes.load_cycle(path), i.e. hes.api's
+reading and decoding, then the C++ parser and validator; a vehicle that loads is also simulated
+over a short cycle). vecto: the first byte picks one of the VECTO file readers (.vveh/.veng/.vgbx
+JSON, .vfld, .vmap, .vtlm, .vrlm, .vacc, .vdri, .vsum, .vmod) and the rest is that file.
+The only allowed failure is hes.InputError with a one-line message naming a field; any other
+exception, a multi-line message or a crash is a finding (atheris stops and writes the input).
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+import sys
+import tempfile
+
+import atheris
+
+with atheris.instrument_imports():
+    import hes
+    from hes import api
+    from hes.vecto import files as vfiles
+
+NATIVE = ((".json", "vehicle"), (".csv", "cycle"))
+VECTO = ((".vveh", vfiles.read_json), (".veng", vfiles.read_json), (".vgbx", vfiles.read_json),
+         (".vfld", vfiles.read_vfld), (".vmap", vfiles.read_vmap), (".vtlm", vfiles.read_vtlm),
+         (".vrlm", vfiles.read_vrlm), (".vacc", vfiles.read_vacc), (".vdri", vfiles.read_vdri),
+         (".vsum", vfiles.read_vsum), (".vmod", vfiles.read_vmod))
+_DIR = tempfile.mkdtemp(prefix="hes-fuzz-")
+SHORT = {"time_s": [0.0, 1.0, 2.0, 3.0], "speed_kmh": [0.0, 3.6, 7.2, 7.2]}
+
+
+def _check(e: Exception) -> None:
+    text = str(e)
+    if not isinstance(e, hes.InputError) or "\n" in text or not e.field or not e.reason:
+        raise e
+
+
+def native(data: bytes) -> None:
+    if not data:
+        return
+    suffix, role = NATIVE[data[0] % len(NATIVE)]
+    path = os.path.join(_DIR, "input" + suffix)
+    with open(path, "wb") as f:
+        f.write(data[1:])
+    try:
+        if role == "vehicle":
+            hes.simulate(path, SHORT)
+        else:
+            api.load_cycle(path)
+    except Exception as e:  # noqa: BLE001 - anything but InputError is a finding
+        _check(e)
+
+
+def vecto(data: bytes) -> None:
+    if not data:
+        return
+    suffix, reader = VECTO[data[0] % len(VECTO)]
+    path = os.path.join(_DIR, "input" + suffix)
+    with open(path, "wb") as f:
+        f.write(data[1:])
+    try:
+        reader(path)
+    except Exception as e:  # noqa: BLE001
+        _check(e)
+
+
+def seeds(out: pathlib.Path) -> int:
+    """Seeds for `vecto` from the VECTO reference files (../shared, never copied into the repo)."""
+    shared = pathlib.Path(__file__).resolve().parents[3] / "shared" / "reference" / "vecto"
+    out.mkdir(parents=True, exist_ok=True)
+    n = 0
+    for i, (suffix, _) in enumerate(VECTO):
+        for p in sorted(shared.rglob("*" + suffix))[:3] if shared.is_dir() else []:
+            data = p.read_bytes()
+            if len(data) <= 64 * 1024:
+                (out / f"{suffix[1:]}_{n}").write_bytes(bytes([i]) + data)
+                n += 1
+    return n
+
+
+if __name__ == "__main__":
+    mode = sys.argv.pop(1) if len(sys.argv) > 1 else ""
+    if mode == "seeds":
+        print(f"{seeds(pathlib.Path(sys.argv[1]))} seeds from the VECTO reference files")
+        sys.exit(0)
+    if mode not in ("native", "vecto"):
+        sys.exit(__doc__)
+    atheris.Setup(sys.argv, native if mode == "native" else vecto)
+    atheris.Fuzz()

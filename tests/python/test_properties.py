@@ -76,7 +76,7 @@ def _numbers(doc, where=""):
         yield where, doc
 
 
-@settings(max_examples=25, **SETTINGS)
+@settings(max_examples=60, **SETTINGS)
 @given(vehicles(), cycles())
 def test_outputs_are_finite_and_the_ledger_closes(vehicle, cycle):
     r = hes.simulate(vehicle, cycle)
@@ -86,7 +86,7 @@ def test_outputs_are_finite_and_the_ledger_closes(vehicle, cycle):
     assert np.isfinite(floats).all()
     for s in [r.summary, *r.phases.values()]:
         e = s["energy_kwh"]
-        terms = sum(v for k, v in e.items() if not k.startswith("engine") and k != "ledger_residual")
+        terms = sum(v for k, v in e.items() if k not in ("engine", "engine_positive", "engine_negative", "ledger_residual"))
         # The ledger terms sum to the engine's crankshaft energy, to round-off (paper eq. 24).
         assert abs(terms - e["engine"]) <= 1e-9 * (e["engine_positive"] + abs(e["engine_negative"]) + 1e-3)
         assert abs(e["ledger_residual"]) <= 1e-9 * (e["engine_positive"] + abs(e["engine_negative"]) + 1e-3)
@@ -107,9 +107,9 @@ def _csv(cycle) -> str:
     return ",".join(cols) + "\n" + "".join(",".join(r) + "\n" for r in rows)
 
 
-@settings(max_examples=5, **SETTINGS)
-@given(vehicles(), cycles(max_segments=3))
-def test_python_and_hes_cli_write_identical_files(vehicle, cycle, tmp_path_factory, hes_cli_command):
+@settings(max_examples=8, **SETTINGS)
+@given(vehicle=vehicles(), cycle=cycles(max_segments=3))
+def test_python_and_hes_cli_write_identical_files(tmp_path_factory, hes_cli_command, vehicle, cycle):
     d = tmp_path_factory.mktemp("same")
     (d / "v.json").write_text(json.dumps(vehicle))
     (d / "c.csv").write_text(_csv(cycle))
@@ -127,22 +127,27 @@ def _constant_speed(speed_kmh, gear, grade, seconds=60):
             "grade_percent": np.full(n, grade), "gear": np.full(n, float(gear))}
 
 
-@settings(max_examples=25, **SETTINGS)
-@given(vehicles(), st.floats(20, 85), st.integers(3, 6), st.floats(-2, 4), st.floats(0, 1), st.floats(0, 1),
-       st.floats(1.0, 1.5))
-def test_more_payload_or_cda_never_lowers_fuel_at_fixed_gear_and_constant_speed(vehicle, v, gear, grade, p1, p2,
-                                                                                 cda_factor):
+@settings(max_examples=50, **SETTINGS)
+@given(vehicles(), st.floats(20, 85), st.integers(3, 6), st.floats(0, 4), st.floats(-4, 4), st.floats(0, 1),
+       st.floats(0, 1), st.floats(1.0, 1.5))
+def test_more_payload_or_cda_never_lowers_fuel_at_fixed_gear_and_constant_speed(vehicle, v, gear, grade, any_grade, p1,
+                                                                                 p2, cda_factor):
+    # Payload on a level or rising road: the mass-dependent force m g (f_r cos a + sin a) is then
+    # positive. Downhill steeper than -f_r it is negative and a heavier truck rightly needs less
+    # power (hypothesis found exactly that at -1 %: 10.63 g for 3500 kg, 10.69 g for 3000 kg).
     cycle = _constant_speed(v, gear, grade)
     lo, hi = min(p1, p2), max(p1, p2)
     fuel = [hes.simulate(vehicle, cycle, payload_fraction=p, record_steps=False).summary["fuel_g"] for p in (lo, hi)]
     assert fuel[1] >= fuel[0]
+    # Air drag does not depend on the grade: more CdA never lowers the fuel, up or down.
+    cycle = _constant_speed(v, gear, any_grade)
     heavier_drag = copy.deepcopy(vehicle)
     heavier_drag["vehicle"]["cda_m2"] *= cda_factor
     base = hes.simulate(vehicle, cycle, record_steps=False).summary["fuel_g"]
     assert hes.simulate(heavier_drag, cycle, record_steps=False).summary["fuel_g"] >= base
 
 
-@settings(max_examples=20, **SETTINGS)
+@settings(max_examples=40, **SETTINGS)
 @given(vehicles(), st.floats(20, 85), st.integers(1, 6), st.floats(0, 8), st.booleans())
 def test_full_load_is_never_exceeded_silently(vehicle, v, gear, grade, impose):
     cycle = _constant_speed(v, gear, grade, seconds=30)
@@ -152,7 +157,7 @@ def test_full_load_is_never_exceeded_silently(vehicle, v, gear, grade, impose):
     s = r.steps
     over = int((s["engine_torque_nm"] > s["full_load_torque_nm"] * (1 + 1e-9) + 1e-9).sum())
     if over:
-        assert r.summary["full_load_exceeded_steps"] >= 1, over
+        assert r.summary["full_load_exceeded_steps"] == over
         if "warnings" in r.document:  # summary.json's warnings list (one line per suspicious condition)
             assert r.document["warnings"], r.document
     if not impose:  # the shift strategy picks a gear the engine can hold, slowing down instead

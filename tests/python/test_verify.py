@@ -101,7 +101,7 @@ def test_changed_number_in_summary_is_named(result, hes_command):
 def test_changed_cell_in_steps_is_named(result, hes_command):
     lines = (result / "steps.csv").read_text().split("\n")
     header = lines[0].split(",")
-    col = header.index("fuel_g_per_s") if "fuel_g_per_s" in header else header.index("speed_kmh")
+    col = header.index("fuel_rate_g_per_s")
     row = lines[101].split(",")
     row[col] = row[col] + "1" if "." in row[col] else row[col] + ".5"
     lines[101] = ",".join(row)
@@ -109,7 +109,7 @@ def test_changed_cell_in_steps_is_named(result, hes_command):
     p = run(hes_command, "verify", result)
     assert p.returncode == 1
     differs = [line for line in p.stdout.splitlines() if "differs:" in line]
-    assert len(differs) == 1 and f"steps.csv row 100 (time_s {row[0]}), column {header[col]}" in differs[0], p.stdout
+    assert len(differs) == 1 and f"steps.csv row 101 (time_s {row[0]}), column fuel_rate_g_per_s" in differs[0], p.stdout
 
 
 def test_inputs_elsewhere_need_inputs_dir(result, inputs, tmp_path, hes_command):

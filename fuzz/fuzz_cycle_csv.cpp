@@ -22,8 +22,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             if (i && !(c.time_s[i] > c.time_s[i - 1])) std::abort();
             if (c.phase[i] >= static_cast<int>(c.phase_names.size())) std::abort();
         }
+        for (const std::string& name : c.phase_names)
+            if (hes::printable(name) != name) std::abort();  // labels are summary.json keys: valid UTF-8
     } catch (const hes::InputError& e) {
-        if (e.field().empty() || e.reason().empty()) std::abort();
+        // The message names a field and a reason and is one line of valid UTF-8 (hes::printable).
+        if (e.field().empty() || e.reason().empty() || hes::printable(e.what()) != e.what()) std::abort();
     }
     return 0;
 }

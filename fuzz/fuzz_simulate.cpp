@@ -116,7 +116,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         if (steps.find("nan") != std::string::npos || steps.find("inf") != std::string::npos) std::abort();
         hes::summary_json(out);
     } catch (const hes::InputError& e) {
-        if (e.field().empty() || e.reason().empty()) std::abort();
+        // The message names a field and a reason and is one line of valid UTF-8 (hes::printable).
+        if (e.field().empty() || e.reason().empty() || hes::printable(e.what()) != e.what()) std::abort();
     } catch (const hes::DivergedError&) {
         if (g_strict) std::abort();
     }

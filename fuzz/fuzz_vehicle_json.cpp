@@ -17,7 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         const hes::Vehicle v = hes::load_vehicle_json(text);
         if (!std::isfinite(v.mass_kg) || !std::isfinite(v.payload_kg) || !(v.mass_kg > 0)) std::abort();
     } catch (const hes::InputError& e) {
-        if (e.field().empty() || e.reason().empty()) std::abort();  // the message must name a field and a reason
+        // The message names a field and a reason and is one line of valid UTF-8 (hes::printable).
+        if (e.field().empty() || e.reason().empty() || hes::printable(e.what()) != e.what()) std::abort();  // the message must name a field and a reason
     }
     return 0;
 }

@@ -28,6 +28,8 @@ void check_keys(const json& obj, const std::string& path, std::initializer_list<
     for (auto it = obj.begin(); it != obj.end(); ++it) {
         bool known = false;
         for (const char* a : allowed) known = known || it.key() == a;
+        if (!known && it.key().empty())  // "" as the field would name no field at all (a fuzz finding)
+            throw InputError(join(path, "\"\""), "unknown field (an empty key)");
         if (!known) throw InputError(join(path, it.key()), "unknown field");
     }
 }

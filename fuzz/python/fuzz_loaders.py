@@ -9,8 +9,10 @@ API as a user's file does (hes.simulate(vehicle=path) / hes.load_cycle(path), i.
 reading and decoding, then the C++ parser and validator; a vehicle that loads is also simulated
 over a short cycle). vecto: the first byte picks one of the VECTO file readers (.vveh/.veng/.vgbx
 JSON, .vfld, .vmap, .vtlm, .vrlm, .vacc, .vdri, .vsum, .vmod) and the rest is that file.
-The only allowed failure is hes.InputError with a one-line message naming a field; any other
-exception, a multi-line message or a crash is a finding (atheris stops and writes the input).
+The only allowed failures are hes.InputError with a one-line message naming a field and, for a
+vehicle that passed validation, the core's DivergedError (docs/robustness.md rule 5; a finding too
+with HES_FUZZ_STRICT=1); any other exception, a multi-line message or a crash is a finding (atheris
+stops and writes the input).
 """
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ import tempfile
 
 import atheris
 
-with atheris.instrument_imports():
+with atheris.instrument_imports(include=["hes"]):
     import hes
     from hes import api
     from hes.vecto import files as vfiles
@@ -35,8 +37,13 @@ _DIR = tempfile.mkdtemp(prefix="hes-fuzz-")
 SHORT = {"time_s": [0.0, 1.0, 2.0, 3.0], "speed_kmh": [0.0, 3.6, 7.2, 7.2]}
 
 
+STRICT = os.environ.get("HES_FUZZ_STRICT") == "1"
+
+
 def _check(e: Exception) -> None:
     text = str(e)
+    if isinstance(e, hes._core.DivergedError) and not STRICT and "\n" not in text:
+        return
     if not isinstance(e, hes.InputError) or "\n" in text or not e.field or not e.reason:
         raise e
 

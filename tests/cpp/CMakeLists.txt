@@ -32,3 +32,14 @@ add_test(NAME find_package_consumer COMMAND ${CMAKE_COMMAND}
   -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer -DGENERATOR=${CMAKE_GENERATOR}
   -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
 endif()
+
+# The fuzz harnesses (fuzz/) without libFuzzer, over the regression inputs of earlier findings and
+# the seed corpus: each finding stays fixed in this build and under the sanitizers.
+foreach(name fuzz_vehicle_json fuzz_cycle_csv fuzz_simulate)
+  add_executable(replay_${name} ${PROJECT_SOURCE_DIR}/fuzz/${name}.cpp ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
+  target_link_libraries(replay_${name} PRIVATE hes::core nlohmann_json::nlohmann_json)
+  target_compile_definitions(replay_${name} PRIVATE HES_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_test(NAME fuzz_findings_${name} COMMAND replay_${name}
+    ${PROJECT_SOURCE_DIR}/tests/data/fuzz/${name} ${PROJECT_SOURCE_DIR}/fuzz/corpus/${name})
+  set_tests_properties(fuzz_findings_${name} PROPERTIES ENVIRONMENT "UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
+endforeach()

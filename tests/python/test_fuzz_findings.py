@@ -11,22 +11,34 @@ from conftest import DATA
 
 FINDINGS = sorted((DATA / "fuzz").glob("fuzz_*/*"))
 ROLE = {"fuzz_vehicle_json": "vehicle", "fuzz_cycle_csv": "cycle"}
+# What each finding's one line says now (after "hes: error: " / "hes_cli: error: ").
+EXPECTED = {
+    "number_overflow_2e308.json": "vehicle file: not valid JSON (number overflow parsing '2e308')",
+    "empty_key.json": '"": unknown field (an empty key)',
+    "invalid_utf8_echoed.json": "vehicle file: not valid JSON (parse error at line 1, column 1",
+    "invalid_utf8_header.csv": 'cycle: unknown column "\\xA8"',
+    "invalid_utf8_phase.csv": "cycle.phase: label is not text (a control character or invalid UTF-8: \\xA8\\xA8), row 2",
+}
 
 
 def test_findings_are_kept():
     assert FINDINGS, "tests/data/fuzz holds the regression inputs of the fuzz findings"
+    assert {p.name for p in FINDINGS if p.parent.name in ROLE} == set(EXPECTED)
 
 
 @pytest.mark.parametrize("path", [p for p in FINDINGS if p.parent.name in ROLE], ids=lambda p: p.name)
 def test_finding_is_a_one_line_input_error_everywhere(path, hes_command, hes_cli_command):
     role = ROLE[path.parent.name]
-    with pytest.raises(hes.InputError) as e:
-        hes.simulate(**{role: path})
-    assert e.value.field == f"{role} file" or e.value.field.startswith(role), str(e.value)
-    assert "\n" not in str(e.value)
+    # hes.simulate reads a file's bytes and decodes them (invalid UTF-8 becomes U+FFFD), so a
+    # finding about stray bytes may be a valid input there; it is never another exception.
+    try:
+        hes.simulate(**{role: path}, record_steps=False)
+    except hes.InputError as e:
+        assert "\n" not in str(e) and e.field and e.reason, str(e)
     args = ["run", str(path)] if role == "vehicle" else ["run", "--cycle", str(path)]
-    for command in (hes_command, hes_cli_command):
-        p = subprocess.run([command, *args, "--quiet"], capture_output=True, text=True, timeout=60)
-        assert p.returncode == 2, (command, p.stderr)
-        lines = p.stderr.strip().splitlines()
-        assert len(lines) == 1 and str(e.value) in lines[0], (command, p.stderr)
+    for command, prog in ((hes_command, "hes"), (hes_cli_command, "hes_cli")):
+        p = subprocess.run([command, *args, "--quiet"], capture_output=True, timeout=60)
+        text = p.stderr.decode("utf-8")  # valid UTF-8: stray input bytes are shown as \xNN
+        assert p.returncode == 2, (command, text)
+        lines = text.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: {EXPECTED[path.name]}"), (command, text)

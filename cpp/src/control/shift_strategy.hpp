@@ -106,6 +106,7 @@ private:
     // Gear for this step given the point in the current gear; may return `current` unchanged.
     int decide(Powertrain& s, const OperatingPoint& now, double v0, double v1, double dt, const Slope& grade, double since_shift) {
         const int g = now.gear;
+        if (g < 1) return g;  // the point came to rest (a speed of ~1e-310 m/s); no gear's rule applies (fuzz finding)
         const Engine& e = v_.engine;
         if (now.gearbox_input_speed > e.max_speed) {  // emergency upshift, no delay
             for (int h = g + 1; h <= gears(); ++h)

@@ -23,7 +23,8 @@ def test_hes_run_and_hes_cli_write_identical_files(tmp_path, repo, hes_command, 
     for name in ("summary.json", "steps.csv"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     doc = json.loads((a / "summary.json").read_text())
-    assert doc["tool"] == {"name": "hes", "version": hes.__version__}
+    assert doc["tool"] == {"name": "hes", "version": hes.__version__, "build_id": hes._core.build_id(),
+                           "compiler": hes._core.build_compiler()}
     if extra:
         assert doc["inputs"][0]["sha256"] == hes._core.sha256_hex((repo / "tests/data/small_vehicle.json").read_bytes())
         assert doc["vehicle"]["mass_kg"] == 6000 + 4000 + 2 * 65

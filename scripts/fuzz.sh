@@ -25,7 +25,7 @@ for h in "${harnesses[@]}"; do
   seeds=("fuzz/corpus/$h" "tests/data/fuzz/$h")
   case "$h" in
     fuzz_vehicle_json|fuzz_cycle_csv) seeds+=(tests/data/bad) ;;
-    py_vecto) .venv/bin/python fuzz/python/fuzz_loaders.py seeds "$work/py_vecto_shared" >/dev/null
+    py_vecto) .venv/bin/python fuzz/python/fuzz_loaders.py seeds "$work/py_vecto_shared" >/dev/null 2>&1
               seeds+=("$work/py_vecto_shared") ;;
   esac
   case "$h" in

@@ -16,9 +16,12 @@ def _vehicle_dict(path=None):
 
 
 def _comparable(document):
-    """summary.json without the input records (the vehicle file's digest differs by design)."""
+    """summary.json without the input records (the vehicle file's digest differs by design) and
+    without the variant's record (options.variant: what the variant changed, absent from a run of
+    the changed file)."""
     d = dict(document)
     d.pop("inputs")
+    d["options"] = {k: v for k, v in d["options"].items() if k != "variant"}
     return d
 
 

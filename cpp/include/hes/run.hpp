@@ -12,6 +12,10 @@
 namespace hes {
 
 const char* version();
+// The build: a digest of the source files that make the results (cmake/build_id.cmake; the same
+// source gives the same id) and the compiler and build type. summary.json records both.
+const char* build_id();
+const char* build_compiler();
 std::string sha256_hex(const std::string& bytes);
 
 // The embedded default vehicle (JSON) and demonstration cycle (CSV), compiled in from
@@ -42,6 +46,7 @@ struct RunOutput {
     std::vector<std::string> phase_names;
     std::vector<InputRecord> inputs;
     std::vector<std::string> warnings;  // "field: reason", one per suspicious-but-valid condition (run_warnings)
+    Variant variant;  // a prepared vehicle's variant (run_prepared, summaries_many); summary.json records what it changes
 };
 
 // Suspicious-but-valid input shown by a finished run (docs/robustness.md, rule 9), each

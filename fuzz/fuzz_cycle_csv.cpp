@@ -26,7 +26,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             if (hes::printable(name) != name) std::abort();  // labels are summary.json keys: valid UTF-8
     } catch (const hes::InputError& e) {
         // The message names a field and a reason and is one line of valid UTF-8 (hes::printable).
-        if (e.field().empty() || e.reason().empty() || hes::printable(e.what()) != e.what()) std::abort();
+        if (e.field().empty() || e.reason().empty() || hes::printable(e.what(), std::string(e.what()).size() + 1) != e.what()) std::abort();
     }
     return 0;
 }

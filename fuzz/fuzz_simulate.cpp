@@ -117,7 +117,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         hes::summary_json(out);
     } catch (const hes::InputError& e) {
         // The message names a field and a reason and is one line of valid UTF-8 (hes::printable).
-        if (e.field().empty() || e.reason().empty() || hes::printable(e.what()) != e.what()) std::abort();
+        if (e.field().empty() || e.reason().empty() || hes::printable(e.what(), std::string(e.what()).size() + 1) != e.what()) std::abort();
     } catch (const hes::DivergedError&) {
         if (g_strict) std::abort();
     }

@@ -18,7 +18,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         if (!std::isfinite(v.mass_kg) || !std::isfinite(v.payload_kg) || !(v.mass_kg > 0)) std::abort();
     } catch (const hes::InputError& e) {
         // The message names a field and a reason and is one line of valid UTF-8 (hes::printable).
-        if (e.field().empty() || e.reason().empty() || hes::printable(e.what()) != e.what()) std::abort();  // the message must name a field and a reason
+        if (e.field().empty() || e.reason().empty() || hes::printable(e.what(), std::string(e.what()).size() + 1) != e.what()) std::abort();  // the message must name a field and a reason
     }
     return 0;
 }

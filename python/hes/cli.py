@@ -61,8 +61,9 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--declaration", default=None, help="VECTO declaration folder; default $HES_VECTO_DECLARATION")
     cmp_.add_argument("--out", default="", help="directory for comparison.md, comparison.json and plots")
     cmp_.add_argument("--no-plots", action="store_true", help="skip the power and fuel plots")
-    cmp_.add_argument("--shift-strategy", choices=("hes", "vecto", "both"), default="hes",
-                      help="configuration 2's own shifting: the HES rules (default), VECTO's strategy, or both")
+    cmp_.add_argument("--shift-strategy", choices=("hes", "vecto", "both"), default=None,
+                      help="own shifting: on VECTO's traces configuration 2's (hes, the default there; vecto; both); "
+                           "with --missions the runs' (vecto, the default there; hes)")
     cmp_.add_argument("--allow-outside-refs", action="store_true",
                       help="follow file references that lead outside the job's folder and the declaration folder")
     from .vecto import run_cli as vecto_run  # hes vecto run, hes vecto compare --missions
@@ -105,7 +106,7 @@ def _vecto(args) -> int:
             if args.out:
                 vecto.files.check_out_dir(args.out)
             comparison = vecto.compare.compare(args.job, args.results, args.declaration,
-                                               vecto.compare.CONFIGURATIONS_BY_SHIFT_STRATEGY[args.shift_strategy],
+                                               vecto.compare.CONFIGURATIONS_BY_SHIFT_STRATEGY[args.shift_strategy or "hes"],
                                                allow_outside_refs=args.allow_outside_refs)
             sys.stdout.write(comparison.table())
             if args.out:

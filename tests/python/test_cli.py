@@ -47,10 +47,12 @@ def test_no_steps_writes_only_the_summary(tmp_path, hes_cli_command):
 
 
 def test_bad_input_exits_2_with_one_line_naming_the_field(data_dir, hes_command, hes_cli_command):
-    for path in sorted((data_dir / "bad").iterdir()):
+    # hes_cli (a C++ process, milliseconds) on every file; the Python `hes` process (about a second
+    # to start) on every tenth: test_corpus.py runs each file through `hes` in-process already.
+    for i, path in enumerate(sorted((data_dir / "bad").iterdir())):
         field = path.name.split("__")[0]
         args = ["run", "--cycle", path] if path.suffix == ".csv" else ["run", path]
-        for command in (hes_command, hes_cli_command):
+        for command in ((hes_command, hes_cli_command) if i % 10 == 0 else (hes_cli_command,)):
             p = run(command, *args, "--quiet")
             assert p.returncode == 2, (command, path.name, p.stderr)
             lines = p.stderr.strip().splitlines()

@@ -13,11 +13,12 @@ FINDINGS = sorted((DATA / "fuzz").glob("fuzz_*/*"))
 ROLE = {"fuzz_vehicle_json": "vehicle", "fuzz_cycle_csv": "cycle"}
 # What each finding's one line says now (after "hes: error: " / "hes_cli: error: ").
 EXPECTED = {
-    "number_overflow_2e308.json": "vehicle file: not valid JSON (number overflow parsing '2e308')",
+    # The input rules (docs/robustness.md, rule 7) refuse a file with stray bytes before parsing it.
+    "number_overflow_2e308.json": "vehicle file: is not valid UTF-8: byte 0x97 at line 1",
     "empty_key.json": '"": unknown field (an empty key)',
-    "invalid_utf8_echoed.json": "vehicle file: not valid JSON (parse error at line 1, column 1",
-    "invalid_utf8_header.csv": 'cycle: unknown column "\\xA8"',
-    "invalid_utf8_phase.csv": "cycle.phase: label is not text (a control character or invalid UTF-8: \\xA8\\xA8), row 2",
+    "invalid_utf8_echoed.json": "vehicle file: is not valid UTF-8: byte 0xA8 at line 1",
+    "invalid_utf8_header.csv": "cycle file: is not valid UTF-8: byte 0xA8 at line 1",
+    "invalid_utf8_phase.csv": "cycle file: is not valid UTF-8: byte 0xA8 at line 3",
 }
 
 

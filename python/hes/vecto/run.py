@@ -54,6 +54,7 @@ SUMMARY_COLUMNS = (
 FUEL_DENSITY_KG_PER_L = 0.832  # VECTO's diesel density for FC-Final [l/100km] (notes 1.13, 2.2)
 CO2_PER_FUEL = 3.16           # VECTO's kg CO2 per kg fuel (notes 2.2)
 SHIFT_STRATEGIES = ("hes", "vecto")
+DEFAULT_SHIFT_STRATEGY = "vecto"  # VECTO's polygons and traction interruption, as VECTO runs its missions
 LOADINGS = importer.LOADINGS
 
 
@@ -407,7 +408,9 @@ def _row(plan: JobPlan, run: PlannedRun, result, error: str | None) -> dict:
 
 def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=None) -> JobRun:
     """Simulates every planned run on a thread pool (the core releases the GIL)."""
-    if shift_strategy is not None and shift_strategy not in SHIFT_STRATEGIES:
+    # VECTO's missions run as VECTO runs them: its driver and its shift strategy, unless asked otherwise.
+    shift_strategy = DEFAULT_SHIFT_STRATEGY if shift_strategy is None else shift_strategy
+    if shift_strategy not in SHIFT_STRATEGIES:
         files.fail("--shift-strategy", f"must be one of {', '.join(SHIFT_STRATEGIES)}, got {files.show(shift_strategy)}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         files.fail("--workers", f"must be a whole number >= 1, got {workers!r}")
@@ -458,7 +461,7 @@ def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=No
         "tool": {"name": "hes", "version": _core.version()},
         "command": "hes vecto run", "job": str(plan.job_path), "mode": plan.mode, "hdv_class": str(plan.hdv_class) if plan.hdv_class is not None else None,
         "declaration_dir": str(plan.declaration_dir) if plan.declaration_dir else None,
-        "options": {"model": "vecto", "shift_strategy": shift_strategy or "hes (default)", "record_steps": bool(record_steps),
+        "options": {"model": "vecto", "shift_strategy": shift_strategy, "record_steps": bool(record_steps),
                     "workers": count},
         "inputs_sha256": plan.inputs,
         "vsum_columns": VSUM_COLUMNS,

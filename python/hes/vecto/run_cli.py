@@ -22,7 +22,7 @@ def add_parser(vecto_subparsers) -> None:
 
 def add_common(p) -> None:
     p.add_argument("--shift-strategy", choices=("hes", "vecto"), default=None,
-                   help="gear shifting: hes (our rules, default) or vecto (VECTO's shift polygons)")
+                   help="gear shifting: vecto (VECTO's shift polygons and traction interruption, default) or hes (the HES rules)")
     p.add_argument("--workers", type=int, default=None, help="simulation threads (default: one per core, at most one per run)")
     p.add_argument("--allow-outside-refs", action="store_true",
                    help="follow file references that lead outside the job's folder and the declaration folder")

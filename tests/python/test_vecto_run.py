@@ -330,12 +330,12 @@ def test_40t_missions_against_vecto_301_run_by_run():
     assert c.vecto_version == "3.0.1" and len(c.runs) == 6 and not c.excluded and not c.not_in_vecto
     for r in c.runs:
         assert abs(r.difference_percent("distance_km")) <= 0.1, r
-    # The issue's CO2 targets: within 1.0 % of VECTO 3.0.1 on every run, mean absolute error <= 0.5 %
-    # (measured 0.73 % max, 0.37 % mean; docs/vecto.md). Driving time: measured up to 1.36 % short
-    # of VECTO's (the 1 % target is missed on three runs); 1.5 % catches a regression.
+    # The issue's targets with VECTO's driver and shift strategy (the default): CO2 within 1.0 % of
+    # VECTO 3.0.1 on every run, mean absolute error <= 0.5 %, driving time within 1 % (measured
+    # 0.164 % max, 0.123 % mean, time 0.658 % max; docs/vecto.md).
     assert c.max_absolute_error_percent() <= 1.0
     assert c.mean_absolute_error_percent() <= 0.5
-    assert max(abs(r.difference_percent("time_s")) for r in c.runs) <= 1.5
+    assert max(abs(r.difference_percent("time_s")) for r in c.runs) <= 1.0
 
 
 @needs_reference
@@ -352,4 +352,6 @@ def test_12t_missions_against_vecto_22_end_to_end():
         assert abs(r.difference_percent("distance_km")) <= 0.1, r
         # 2.2's CO2 is 3.16 x FC-Final: ours on the same basis.
         assert r.ours["co2_g_per_km"] == pytest.approx(3.16 * r.ours["fc_final_g_per_km"], rel=1e-9)
-    assert c.mean_absolute_error_percent() <= 1.0
+    # Against VECTO 2.2 (not the model we follow: its own shifting and 1 Hz per-metre stepping):
+    # measured 1.166 % mean with VECTO's 3.0.1 strategy (0.434 % with the HES rules); docs/vecto.md.
+    assert c.mean_absolute_error_percent() <= 1.5

@@ -180,10 +180,13 @@ std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Re
             w.push_back(buf);
         }
     }
-    // Motion: the trace's own distance against the simulated one.
+    // Motion: the cycle's own distance (a distance cycle's length, a time trace's integral)
+    // against the simulated one.
     double trace_m = 0;
-    for (std::size_t k = 0; k + 1 < c.samples(); ++k)
-        trace_m += 0.5 * (c.speed_mps[k] + c.speed_mps[k + 1]) * (c.time_s[k + 1] - c.time_s[k]);
+    if (c.distance_based()) trace_m = c.distance->length_m();
+    else
+        for (std::size_t k = 0; k + 1 < c.samples(); ++k)
+            trace_m += 0.5 * (c.speed_mps[k] + c.speed_mps[k + 1]) * (c.time_s[k + 1] - c.time_s[k]);
     const double hours = s.duration_s / 3600.0;
     if (trace_m <= 0) {
         std::snprintf(buf, sizeof buf,

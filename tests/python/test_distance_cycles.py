@@ -56,6 +56,9 @@ def test_vecto_driver_is_the_default_on_a_distance_cycle(vdri):
     limits = hes._core.declaration_truck_acceleration()
     assert all(a <= np.array([limits.acc(v) for v in v0]) + 1e-9)
     assert abs(r.summary["energy_kwh"]["ledger_residual"]) < 1e-9
+    # The motion checks measure a distance cycle by its length (it has no time trace): a run that
+    # drives it to its end has nothing to warn about.
+    assert r.warnings == []
 
 
 def test_acceleration_limits_from_a_dict_and_a_vacc(vdri, tmp_path):

@@ -3,6 +3,8 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <string_view>
+
 #include "hes/error.hpp"
 #include "hes/units.hpp"
 #include "hes/vehicle_document.hpp"
@@ -16,52 +18,81 @@ std::vector<double> to_vector(const DoubleArray& a) {
     if (a.ndim() != 1) throw hes::InputError("cycle", "columns must be one-dimensional");
     return std::vector<double>(a.data(), a.data() + a.size());
 }
+// Where a value sits in the tree ("axles[1].tyre"), kept as a chain of the parents' keys and
+// indices and written out only for an error message: building the text for each of a vehicle's
+// thousands of map values cost more than the conversion itself.
+struct TreePath {
+    const TreePath* parent;
+    std::string_view key;  // a dict entry's key, or
+    std::size_t index;     // a list element's index
+    bool is_index;
+
+    std::string text() const {
+        std::string parent_text = parent ? parent->text() : std::string();
+        if (!is_index) return parent_text.empty() ? std::string(key) : parent_text + "." + std::string(key);
+        return parent_text + "[" + std::to_string(index) + "]";
+    }
+    std::string field() const {  // the field an error names ("vehicle" at the root)
+        const std::string t = text();
+        return t.empty() ? "vehicle" : t;
+    }
+};
+
 // A Python object tree (dict, list, str, number, bool, None; numpy scalars and arrays) as a JSON
 // document, without writing JSON text.
-nlohmann::json to_json(const py::handle& o, const std::string& path) {
-    if (o.is_none()) return nullptr;
-    if (PyBool_Check(o.ptr())) return o.cast<bool>();
-    if (PyFloat_Check(o.ptr())) return PyFloat_AS_DOUBLE(o.ptr());
-    if (PyLong_Check(o.ptr())) {
+nlohmann::json to_json(const py::handle& o, const TreePath* path) {
+    PyObject* p = o.ptr();
+    if (PyFloat_CheckExact(p)) return PyFloat_AS_DOUBLE(p);  // most values of a vehicle: map points
+    if (p == Py_None) return nullptr;
+    if (PyBool_Check(p)) return p == Py_True;
+    if (PyFloat_Check(p)) return PyFloat_AS_DOUBLE(p);
+    if (PyLong_Check(p)) {
         int overflow = 0;
-        const long long v = PyLong_AsLongLongAndOverflow(o.ptr(), &overflow);
+        const long long v = PyLong_AsLongLongAndOverflow(p, &overflow);
         if (overflow) return o.cast<double>();
         return v;
     }
-    if (PyUnicode_Check(o.ptr())) {
+    if (PyUnicode_Check(p)) {
         Py_ssize_t size = 0;
-        const char* utf8 = PyUnicode_AsUTF8AndSize(o.ptr(), &size);
+        const char* utf8 = PyUnicode_AsUTF8AndSize(p, &size);
         if (!utf8) {  // a lone surrogate (a file name's undecodable byte): not text
             PyErr_Clear();
-            throw hes::InputError(path.empty() ? "vehicle" : path, "is not valid Unicode text (a lone surrogate)");
+            throw hes::InputError(path ? path->field() : "vehicle", "is not valid Unicode text (a lone surrogate)");
         }
         return std::string(utf8, static_cast<std::size_t>(size));
     }
-    if (PyDict_Check(o.ptr())) {
+    if (PyDict_Check(p)) {
         nlohmann::json j = nlohmann::json::object();
-        for (const auto& item : py::reinterpret_borrow<py::dict>(o)) {
-            if (!PyUnicode_Check(item.first.ptr())) throw hes::InputError(path.empty() ? "vehicle" : path, "keys must be strings");
+        PyObject* key_object = nullptr;
+        PyObject* value = nullptr;
+        Py_ssize_t at = 0;
+        while (PyDict_Next(p, &at, &key_object, &value)) {
+            if (!PyUnicode_Check(key_object)) throw hes::InputError(path ? path->field() : "vehicle", "keys must be strings");
             Py_ssize_t size = 0;
-            const char* utf8 = PyUnicode_AsUTF8AndSize(item.first.ptr(), &size);
+            const char* utf8 = PyUnicode_AsUTF8AndSize(key_object, &size);
             if (!utf8) {
                 PyErr_Clear();
-                throw hes::InputError(path.empty() ? "vehicle" : path, "a key is not valid Unicode text (a lone surrogate)");
+                throw hes::InputError(path ? path->field() : "vehicle", "a key is not valid Unicode text (a lone surrogate)");
             }
-            const std::string key(utf8, static_cast<std::size_t>(size));
-            j[key] = to_json(item.second, path.empty() ? key : path + "." + key);
+            const std::string_view key(utf8, static_cast<std::size_t>(size));
+            const TreePath here{path, key, 0, false};
+            j[std::string(key)] = to_json(value, &here);
         }
         return j;
     }
-    if (PyList_Check(o.ptr()) || PyTuple_Check(o.ptr())) {
+    if (PyList_Check(p) || PyTuple_Check(p)) {
+        const Py_ssize_t n = PySequence_Fast_GET_SIZE(p);
         nlohmann::json j = nlohmann::json::array();
-        std::size_t i = 0;
-        for (const auto& item : py::reinterpret_borrow<py::sequence>(o))
-            j.push_back(to_json(item, path + "[" + std::to_string(i++) + "]"));
+        j.get_ref<nlohmann::json::array_t&>().reserve(static_cast<std::size_t>(n));
+        for (Py_ssize_t i = 0; i < n; ++i) {
+            const TreePath here{path, {}, static_cast<std::size_t>(i), true};
+            j.push_back(to_json(PySequence_Fast_GET_ITEM(p, i), &here));
+        }
         return j;
     }
     if (py::hasattr(o, "tolist")) return to_json(o.attr("tolist")(), path);  // numpy scalars and arrays
-    throw hes::InputError(path.empty() ? "vehicle" : path,
-                          std::string("cannot be a JSON value (") + Py_TYPE(o.ptr())->tp_name + ")");
+    throw hes::InputError(path ? path->field() : "vehicle",
+                          std::string("cannot be a JSON value (") + Py_TYPE(p)->tp_name + ")");
 }
 
 }  // namespace
@@ -173,7 +204,7 @@ void register_inputs(py::module_& m) {
     m.def(
         "load_vehicle_dict",
         [](const py::dict& d) {
-            const nlohmann::json doc = to_json(d, "");
+            const nlohmann::json doc = to_json(d, nullptr);
             py::gil_scoped_release release;
             // The digest recorded for the input: SHA-256 of the document's compact JSON form.
             return std::make_pair(hes::load_vehicle_document(doc), hes::sha256_hex(doc.dump()));

@@ -3,16 +3,63 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
+#include <cstdint>
 #include <optional>
 
 #include "hes/error.hpp"
+#include "hes/summary_document.hpp"
 #include "register.hpp"
 
 namespace hes_python {
 
+namespace {
+
+// A UTF-8 text as str; bytes that are not UTF-8 (a recorded file name's) become U+FFFD, as in
+// summary.json's text.
+py::str text(const std::string& s) {
+    PyObject* o = PyUnicode_DecodeUTF8(s.data(), static_cast<Py_ssize_t>(s.size()), "replace");
+    if (!o) throw py::error_already_set();
+    return py::reinterpret_steal<py::str>(o);
+}
+
+// The JSON value as the objects json.loads(summary_json()) gives: the same keys in the same
+// order, the same doubles (the text holds each double's shortest round-trip form), null for a
+// number that is not finite (as the text writes it).
+py::object to_python(const nlohmann::ordered_json& j) {
+    switch (j.type()) {
+        case nlohmann::ordered_json::value_t::object: {
+            py::dict d;
+            for (const auto& [key, value] : j.items()) d[text(key)] = to_python(value);
+            return std::move(d);
+        }
+        case nlohmann::ordered_json::value_t::array: {
+            py::list l(j.size());
+            std::size_t i = 0;
+            for (const auto& value : j) l[i++] = to_python(value);
+            return std::move(l);
+        }
+        case nlohmann::ordered_json::value_t::string: return text(j.get_ref<const std::string&>());
+        case nlohmann::ordered_json::value_t::boolean: return py::bool_(j.get<bool>());
+        case nlohmann::ordered_json::value_t::number_integer: return py::int_(j.get<std::int64_t>());
+        case nlohmann::ordered_json::value_t::number_unsigned: return py::int_(j.get<std::uint64_t>());
+        case nlohmann::ordered_json::value_t::number_float: {
+            const double x = j.get<double>();
+            if (!std::isfinite(x)) return py::none();
+            return py::float_(x);
+        }
+        default: return py::none();
+    }
+}
+
+}  // namespace
+
 void register_run(py::module_& m) {
     py::class_<hes::RunOutput>(m, "RunOutput")
         .def("summary_json", &hes::summary_json)
+        // summary.json's content as Python objects, equal to json.loads(summary_json()) without the
+        // text between (a quarter of a hes.simulate call's time went to writing and parsing it).
+        .def("summary_document", [](const hes::RunOutput& o) { return to_python(hes::summary_document(o)); })
         .def("summary_text", &hes::summary_text)
         .def("steps_csv", &hes::steps_csv)
         .def("write", [](const hes::RunOutput& o, const std::string& dir) { hes::write_outputs(dir, o); })

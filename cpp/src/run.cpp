@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hes/error.hpp"
+#include "hes/summary_document.hpp"
 #include "hes/units.hpp"
 
 namespace hes {
@@ -371,7 +372,7 @@ RunOutput run(const RunRequest& rq) {
     return out;
 }
 
-std::string summary_json(const RunOutput& out) {
+json summary_document(const RunOutput& out) {
     const Vehicle& v = out.vehicle;
     const Result& r = out.result;
     json j;
@@ -421,8 +422,12 @@ std::string summary_json(const RunOutput& out) {
     for (const auto& p : r.phases) phases[p.phase] = summary_object(p, out);
     j["phases"] = phases;
     j["warnings"] = out.warnings;
+    return j;
+}
+
+std::string summary_json(const RunOutput& out) {
     // A recorded path that is not UTF-8 (a file name's bytes) is written with U+FFFD, not refused.
-    return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+    return summary_document(out).dump(2, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
 std::string steps_csv(const RunOutput& out) {

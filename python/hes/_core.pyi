@@ -1,5 +1,5 @@
 """Type stubs of hes._core, the pybind11 module over the C++ core (cpp/python/register_*.cpp)."""
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -116,6 +116,7 @@ def build_cycle(time_s: npt.ArrayLike, speed_kmh: npt.ArrayLike, grade_percent: 
 
 class RunOutput:
     def summary_json(self) -> str: ...
+    def summary_document(self) -> dict[str, Any]: ...  # == json.loads(summary_json()), no text between
     def summary_text(self) -> str: ...
     def steps_csv(self) -> str: ...
     def write(self, dir: str | bytes) -> None: ...

@@ -35,7 +35,7 @@ MAX_INPUT_BYTES = _core.MAX_INPUT_BYTES  # 64 MiB, the C++ readers' limit (docs/
 def _read(path: os.PathLike | str, role: str) -> bytes:
     if os.fspath(path) in ("", b""):  # as hes run and hes_cli: a given path is a path (docs/robustness.md)
         _core.raise_input_error(f"{role} file", "empty path")
-    shown = os.fsdecode(os.fspath(path))
+    shown = path_label(path)
     try:
         with open(path, "rb") as f:
             data = f.read(MAX_INPUT_BYTES + 1)  # never more: /dev/zero must not fill the memory
@@ -44,6 +44,12 @@ def _read(path: os.PathLike | str, role: str) -> bytes:
     if len(data) > MAX_INPUT_BYTES:
         _core.raise_input_error(f"{role} file", f'"{shown}" is larger than the input limit of {MAX_INPUT_BYTES >> 20} MiB')
     return data
+
+
+def path_label(path: os.PathLike | str | bytes) -> str:
+    """A path as the text its input record and messages carry: its bytes read as UTF-8, any that are
+    not UTF-8 as U+FFFD (as summary.json writes them; a str with surrogates cannot reach the core)."""
+    return os.fsencode(os.fspath(path)).decode("utf-8", "replace")
 
 
 def is_json_text(value: Any) -> bool:
@@ -81,7 +87,7 @@ def vehicle_input(vehicle: Any = None) -> tuple[bytes, str]:
     if is_json_text(vehicle):
         return vehicle.encode("utf-8", errors="surrogateescape"), "python:json"
     if isinstance(vehicle, (str, os.PathLike)):
-        return _read(vehicle, "vehicle"), os.fsdecode(os.fspath(vehicle))
+        return _read(vehicle, "vehicle"), path_label(vehicle)
     _core.raise_input_error("vehicle", f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
 
 
@@ -115,7 +121,7 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
         # .vdri: VECTO's distance-based cycle (s, v, grad, stop; docs/vecto.md), else our CSV. The bytes
         # go to the core as read (it checks the encoding), the path as bytes (need not be UTF-8).
         return _core.parse_cycle_text(text, os.fsencode(cycle), "cycle"), (
-            "cycle", os.fsdecode(os.fspath(cycle)), _core.sha256_hex(text))
+            "cycle", path_label(cycle), _core.sha256_hex(text))
     if isinstance(cycle, (pd.DataFrame, Mapping)):
         columns = {k: cycle[k] for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "phase", "gear") if k in cycle}
         for required in ("time_s", "speed_kmh"):
@@ -198,6 +204,21 @@ _PHASE_AT = np.array([i for i, k in enumerate(_KINDS) if k == "phase"])
 _COLUMN_INDEX = pd.Index(list(_core.STEP_COLUMNS))
 
 
+_PHASE_DTYPES: dict = {}  # phase names -> their CategoricalDtype (immutable, so shared by every frame)
+
+
+def _phase_dtype(phase_names: list[str]) -> pd.CategoricalDtype:
+    """The phase column's dtype. Building a CategoricalDtype validates and indexes its categories,
+    about two thirds of the frame's cost on a K-WHVC run, so one is built per set of names."""
+    key = tuple(phase_names)
+    found = _PHASE_DTYPES.get(key)
+    if found is None:
+        if len(_PHASE_DTYPES) >= 256:
+            _PHASE_DTYPES.clear()
+        found = _PHASE_DTYPES[key] = pd.CategoricalDtype(phase_names)
+    return found
+
+
 def _steps_frame(array: np.ndarray, phase_names: list[str]) -> pd.DataFrame:
     """The step table as a DataFrame. The float columns are views of the C++ table (no copy); the
     integer columns and the phase (categorical) are converted."""
@@ -207,7 +228,7 @@ def _steps_frame(array: np.ndarray, phase_names: list[str]) -> pd.DataFrame:
         blocks.append((by_column[_INT_AT].astype(np.int64), _INT_AT))
         for p in _PHASE_AT:
             codes = by_column[p].astype(np.int64)
-            phase = (pd.Categorical.from_codes(codes, dtype=pd.CategoricalDtype(phase_names), validate=False)
+            phase = (pd.Categorical.from_codes(codes, dtype=_phase_dtype(phase_names), validate=False)
                      if phase_names else pd.Categorical([None] * len(codes)))
             blocks.append((phase, np.array([p])))
         return _from_blocks(blocks, index=pd.RangeIndex(array.shape[0]), columns=_COLUMN_INDEX)
@@ -225,7 +246,7 @@ def _steps_frame(array: np.ndarray, phase_names: list[str]) -> pd.DataFrame:
 
 
 def _result(output) -> Result:
-    document = json.loads(output.summary_json())
+    document = output.summary_document()  # json.loads(output.summary_json()) without the text
     array = output.steps  # a view of the C++ table, one contiguous array per column
     steps = _steps_frame(array, list(output.phase_names)) if array.size else None
     return Result(summary=document["summary"], phases=document["phases"], steps=steps, document=document, _output=output)

@@ -168,3 +168,25 @@ def test_prepare_whtc_keyword_renamed():
     with pytest.raises(hes.InputError) as e:
         hes.prepare(whtc_weights_outside_phases=(1, 1))
     assert e.value.field == "whtc_weights_outside_phases"
+
+
+def test_a_dict_vehicle_names_where_a_bad_value_sits():
+    # The bindings convert the dict without JSON text; their errors name the path to the value.
+    import json as _json
+
+    base = _json.loads(hes.api.default_vehicle_text())
+    cases = [
+        (("gearbox", "gears", 1, "loss_map", "input_speed_rpm", 3), object(), "gearbox.gears[1].loss_map.input_speed_rpm[3]",
+         "cannot be a JSON value"),
+        (("engine", "name_\udcff"), 1.0, "engine", "not valid Unicode"),
+        (("description",), "bad \udcff text", "description", "not valid Unicode"),
+    ]
+    for where, value, field, reason in cases:
+        d = _json.loads(_json.dumps(base))
+        node = d
+        for k in where[:-1]:
+            node = node[k]
+        node[where[-1]] = value
+        with pytest.raises(hes.InputError) as e:
+            hes.simulate(d)
+        assert e.value.field == field and reason in e.value.reason, (e.value.field, e.value.reason)

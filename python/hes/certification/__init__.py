@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 from .. import _core, api as _api, cycles as _cycles, road_loads as _road_loads, weighting as _weighting
-from ..api import Result, load_cycle, simulate
+from ..api import Result, load_cycle, path_label, simulate
 
 DEMO_CYCLE_NOTE = ("synthetic demonstration cycle (urban/rural/motorway phases matching the published WHVC phase "
                    "statistics), NOT the regulatory K-WHVC trace: the weighted figure shows the method, it is not a "
@@ -56,7 +56,7 @@ def _cycle_record(cycle: Any) -> dict | None:
         return {"role": "cycle", "source": "embedded:" + _core.default_cycle_name(), "sha256": hashlib.sha256(text).hexdigest()}
     if isinstance(cycle, (str, os.PathLike)):
         text = _api._read(cycle, "cycle")  # the size limit and messages of hes.simulate
-        return {"role": "cycle", "source": os.fsdecode(os.fspath(cycle)), "sha256": hashlib.sha256(text).hexdigest()}
+        return {"role": "cycle", "source": path_label(cycle), "sha256": hashlib.sha256(text).hexdigest()}
     return None  # DataFrame or dict: the run's own digest (summary.json) records it
 
 

@@ -104,8 +104,21 @@ def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, st
         v, digest = _core.load_vehicle_dict(vehicle)
         return v, ("vehicle", "python:dict", digest)
     text, source = vehicle_input(vehicle)
-    # The bytes as they are: the C++ reader checks the encoding (docs/robustness.md, rule 7).
-    return _core.load_vehicle_json(text), ("vehicle", source, _core.sha256_hex(text))
+    digest = _core.sha256_hex(text)
+    # The same bytes give the same vehicle (a _core.Vehicle is immutable): a loop that simulates one
+    # file many times parses and validates it once. Keyed by the SHA-256 of the bytes read this call,
+    # so a file changed on disk is read anew. Failures are not kept: they raise each time.
+    found = _LOADED_VEHICLES.get(digest)
+    if found is None:
+        # The bytes as they are: the C++ reader checks the encoding (docs/robustness.md, rule 7).
+        found = _core.load_vehicle_json(text)
+        if len(_LOADED_VEHICLES) >= 64:
+            _LOADED_VEHICLES.pop(next(iter(_LOADED_VEHICLES)))
+        _LOADED_VEHICLES[digest] = found
+    return found, ("vehicle", source, digest)
+
+
+_LOADED_VEHICLES: dict = {}  # SHA-256 of a vehicle file's bytes -> the vehicle loaded from them (oldest first)
 
 
 def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:

@@ -190,3 +190,18 @@ def test_a_dict_vehicle_names_where_a_bad_value_sits():
         with pytest.raises(hes.InputError) as e:
             hes.simulate(d)
         assert e.value.field == field and reason in e.value.reason, (e.value.field, e.value.reason)
+
+
+def test_a_vehicle_file_changed_between_runs_is_read_anew(tmp_path):
+    # Loaded vehicles are kept by the digest of the bytes read: an edit on disk must be seen.
+    d = json.loads(hes.api.default_vehicle_text())
+    path = tmp_path / "v.json"
+    path.write_text(json.dumps(d))
+    first = hes.simulate(path, record_steps=False)
+    again = hes.simulate(path, record_steps=False)
+    assert again.summary == first.summary
+    d["vehicle"]["curb_mass_kg"] += 2000.0  # heavier: more fuel on the same cycle
+    path.write_text(json.dumps(d))
+    heavier = hes.simulate(path, record_steps=False)
+    assert heavier.document["inputs"][0]["sha256"] != first.document["inputs"][0]["sha256"]
+    assert heavier.summary["fuel_g"] > first.summary["fuel_g"]

@@ -114,7 +114,7 @@ void register_prepared(py::module_& m) {
         .def(
             "summary_table",
             [](const Prepared& p, const std::vector<const hes::Cycle*>& cycles, const py::list& variants, unsigned threads,
-               bool record_steps) {
+               bool record_steps, bool warnings) {
                 std::vector<hes::Variant> xs;  // one variant's fields are named as run() names them
                 for (std::size_t i = 0; i < variants.size(); ++i)
                     xs.push_back(variant_from(variants[i].cast<py::dict>(),
@@ -122,7 +122,7 @@ void register_prepared(py::module_& m) {
                 hes::SummaryTable table;
                 {
                     py::gil_scoped_release release;
-                    table = hes::summary_table_many(*p.prepared, cycles, xs, threads, record_steps);
+                    table = hes::summary_table_many(*p.prepared, cycles, xs, threads, record_steps, warnings);
                 }
                 const py::ssize_t rows = static_cast<py::ssize_t>(table.rows);
                 const py::ssize_t k = static_cast<py::ssize_t>(table.columns.size());
@@ -130,9 +130,12 @@ void register_prepared(py::module_& m) {
                 py::capsule owner(values, [](void* v) { delete static_cast<std::vector<double>*>(v); });
                 py::array_t<double> array({rows, k}, {k * static_cast<py::ssize_t>(sizeof(double)), static_cast<py::ssize_t>(sizeof(double))},
                                           values->data(), owner);
-                return py::make_tuple(table.columns, array);
+                // warnings=True: a third element, each run's warnings (summary.json's list)
+                if (warnings) return py::tuple(py::make_tuple(table.columns, array, table.warnings));
+                return py::tuple(py::make_tuple(table.columns, array));
             },
-            py::arg("cycles"), py::arg("variants"), py::arg("threads") = 0, py::arg("record_steps") = false)
+            py::arg("cycles"), py::arg("variants"), py::arg("threads") = 0, py::arg("record_steps") = false,
+            py::arg("warnings") = false)
         .def_property_readonly("vehicle_name", [](const Prepared& p) { return p.prepared->vehicle->name; })
         .def_property_readonly("fuel", [](const Prepared& p) { return std::string(hes::to_string(p.prepared->vehicle->engine.fuel)); });
 

@@ -15,7 +15,16 @@ void register_run(py::module_& m) {
         .def("summary_json", &hes::summary_json)
         .def("summary_text", &hes::summary_text)
         .def("steps_csv", &hes::steps_csv)
-        .def("write", [](const hes::RunOutput& o, const std::string& dir) { hes::write_outputs(dir, o); })
+        .def(
+            "write",
+            [](const hes::RunOutput& o, const std::string& dir, const std::vector<std::pair<std::string, std::string>>& after) {
+                std::vector<hes::OutputFile> files;
+                for (const auto& [name, text] : after) files.push_back({name, text});
+                hes::write_outputs(dir, o, files);
+            },
+            py::arg("dir"), py::arg("after") = std::vector<std::pair<std::string, std::string>>{},
+            "summary.json and steps.csv, then the files `after` ((name, text) pairs), renamed in that order "
+            "after every one was written (hes::write_outputs)")
         // The step table as a numpy view (steps x columns, each column contiguous) that keeps this
         // output alive: no copy. Writable, so a DataFrame over it can be edited in place (which
         // also edits what write() puts in steps.csv).
@@ -50,6 +59,8 @@ void register_run(py::module_& m) {
         py::arg("model_options") = ModelOverrides{});
     m.def("check_strict", &hes::check_strict, py::arg("output"),
           "strict=True / --strict: hes.InputError for the first warning of a run (docs/robustness.md).");
+    m.def("check_strict_warnings", &hes::check_strict_warnings, py::arg("warnings"),
+          "check_strict for a list of warnings (hes.batch strict=True): the same InputError, none when empty.");
     m.attr("MAX_INPUT_BYTES") = py::int_(hes::kMaxInputBytes);
     m.def(
         "check_loading",

@@ -4,12 +4,14 @@
 #include <cmath>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <stdexcept>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -230,13 +232,15 @@ std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Re
     return w;
 }
 
-void check_strict(const RunOutput& out) {
-    if (out.warnings.empty()) return;
-    const std::string& first = out.warnings.front();
+void check_strict(const RunOutput& out) { check_strict_warnings(out.warnings); }
+
+void check_strict_warnings(const std::vector<std::string>& warnings) {
+    if (warnings.empty()) return;
+    const std::string& first = warnings.front();
     const auto colon = first.find(": ");
     std::string more;
-    if (out.warnings.size() > 1)
-        more = " (and " + std::to_string(out.warnings.size() - 1) + " more warning" + (out.warnings.size() > 2 ? "s)" : ")");
+    if (warnings.size() > 1)
+        more = " (and " + std::to_string(warnings.size() - 1) + " more warning" + (warnings.size() > 2 ? "s)" : ")");
     if (colon == std::string::npos) throw InputError("warnings", first + more + " [strict]");
     throw InputError(first.substr(0, colon), first.substr(colon + 2) + more + " [strict]");
 }
@@ -298,7 +302,8 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
 }
 
 SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
-                                const std::vector<Variant>& variants, unsigned threads, bool record_steps) {
+                                const std::vector<Variant>& variants, unsigned threads, bool record_steps,
+                                bool with_warnings) {
     std::vector<Result> results = simulate_many(prepared, cycles, variants, threads, record_steps);
     SummaryTable table;
     summary_column_names(true, "", table.columns);
@@ -328,6 +333,7 @@ SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vect
     table.values.assign(table.rows * k, std::numeric_limits<double>::quiet_NaN());
     RunOutput checked;  // check_finite per run, as summaries_many does: the table must not turn a divergence into NaN
     checked.vehicle = *prepared.vehicle;
+    if (with_warnings) table.warnings.resize(results.size());
     for (std::size_t i = 0; i < results.size(); ++i) {
         checked.vehicle.mass_kg = results[i].mass_kg;
         checked.vehicle.payload_kg = results[i].payload_kg;
@@ -335,7 +341,13 @@ SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vect
         check_finite(checked);
         results[i] = std::move(checked.result);
         const Result& r = results[i];
-        const std::vector<std::size_t>& at = offsets[cycles.size() == 1 ? 0 : i];
+        const std::size_t c = cycles.size() == 1 ? 0 : i;
+        if (with_warnings) {  // as summaries_many gives summary.json's: the vehicle with the run's variant
+            table.warnings[i] = variants.empty() ? run_warnings(*prepared.vehicle, *cycles[c], r)
+                                                 : run_warnings(apply_variant(*prepared.vehicle, variants[variants.size() == 1 ? 0 : i]),
+                                                                *cycles[c], r);
+        }
+        const std::vector<std::size_t>& at = offsets[c];
         if (r.phases.size() != at.size()) throw std::logic_error("summary table: phases and cycle disagree");
         double* row = table.values.data() + i * k;
         put_summary_numbers(r.total, r.fuel, r.payload_kg, row);
@@ -457,8 +469,19 @@ namespace {
 
 std::string errno_text(int e) { return e ? std::strerror(e) : "write failed"; }
 
-// Writes text to path (a temporary for `shown`) with every step checked; on failure removes the
-// file and throws OutputError naming `shown`.
+// HES_NO_FSYNC=1 in the environment skips the fsync calls (only to measure what they cost,
+// docs/robustness.md rule 3); read once.
+bool fsync_outputs() {
+    static const bool on = [] {
+        const char* off = std::getenv("HES_NO_FSYNC");
+        return !(off && std::strcmp(off, "1") == 0);
+    }();
+    return on;
+}
+
+// Writes text to path (a temporary for `shown`) with every step checked: write, flush, fsync (the
+// data on the disk before the rename makes it visible) and close; on failure removes the file
+// and throws OutputError naming `shown`.
 void write_checked(const std::filesystem::path& path, const std::string& text, const std::filesystem::path& shown) {
     std::FILE* f = std::fopen(path.c_str(), "wb");
     if (!f) throw OutputError("cannot write \"" + shown.string() + "\" (" + errno_text(errno) + ")");
@@ -466,6 +489,7 @@ void write_checked(const std::filesystem::path& path, const std::string& text, c
     errno = 0;
     if (std::fwrite(text.data(), 1, text.size(), f) != text.size()) err = errno ? errno : EIO;
     if (std::fflush(f) != 0 && !err) err = errno ? errno : EIO;
+    if (!err && fsync_outputs() && ::fsync(::fileno(f)) != 0) err = errno ? errno : EIO;
     if (std::fclose(f) != 0 && !err) err = errno ? errno : EIO;
     if (err) {
         std::error_code ignored;
@@ -474,48 +498,84 @@ void write_checked(const std::filesystem::path& path, const std::string& text, c
     }
 }
 
+// The renames themselves on the disk: the folder's entry list fsync'ed (best effort: a folder
+// that cannot be opened for reading is left to the file system).
+void sync_directory(const std::filesystem::path& dir) {
+    if (!fsync_outputs()) return;
+    const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+    if (fd < 0) return;
+    ::fsync(fd);
+    ::close(fd);
+}
+
 }  // namespace
 
-void write_outputs(const std::string& dir, const RunOutput& out) {
+void write_outputs(const std::string& dir, const RunOutput& out, const std::vector<OutputFile>& after) {
     namespace fs = std::filesystem;
     check_finite(out);  // again: a Python caller may have edited the step table in place
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) throw InputError("out", "cannot create directory \"" + dir + "\": " + ec.message());
     const fs::path summary = fs::path(dir) / "summary.json", steps = fs::path(dir) / "steps.csv";
+    std::vector<fs::path> targets{summary, steps};
+    for (const OutputFile& extra : after) {
+        if (extra.name.empty() || extra.name.find('/') != std::string::npos || extra.name == "summary.json" ||
+            extra.name == "steps.csv")
+            throw std::invalid_argument("write_outputs: an extra file must be a plain new file name, got \"" + extra.name + "\"");
+        targets.push_back(fs::path(dir) / extra.name);
+    }
     // No output file is ever an input of the same run (steps.csv too when it would be removed).
     for (const InputRecord& in : out.inputs)
-        for (const fs::path& target : {summary, steps})
+        for (const fs::path& target : targets)
             if (fs::equivalent(in.source, target, ec))
                 throw InputError("out", "no output file is ever an input of the same run: \"" + target.string() +
                                             "\" is the " + in.role + " file");
     const std::string suffix = ".tmp." + std::to_string(static_cast<long>(::getpid()));
-    const fs::path summary_tmp = fs::path(dir) / ("summary.json" + suffix), steps_tmp = fs::path(dir) / ("steps.csv" + suffix);
+    auto temporary = [&](const fs::path& target) { return fs::path(target.string() + suffix); };
     const bool with_steps = out.result.options.record_steps;
+    // Every file to a temporary first; only when all are written are they renamed, so a failure
+    // (a full disk, a file-size limit) leaves the folder as it was.
+    std::vector<fs::path> written;  // temporaries, in rename order: steps, summary, then `after`
+    auto remove_written = [&] {
+        std::error_code ignored;
+        for (const fs::path& t : written) fs::remove(t, ignored);
+    };
     try {
-        write_checked(summary_tmp, summary_json(out), summary);
-        if (with_steps) write_checked(steps_tmp, steps_csv(out), steps);
+        if (with_steps) {
+            written.push_back(temporary(steps));
+            write_checked(written.back(), steps_csv(out), steps);
+        }
+        written.push_back(temporary(summary));
+        write_checked(written.back(), summary_json(out), summary);
+        for (std::size_t i = 0; i < after.size(); ++i) {
+            written.push_back(temporary(targets[2 + i]));
+            write_checked(written.back(), after[i].text, targets[2 + i]);
+        }
     } catch (...) {
-        fs::remove(summary_tmp, ec);
+        remove_written();
         throw;
     }
-    // Steps first, the summary last: a summary.json beside a stale steps.csv never appears.
+    // Steps first, the summary after them, the extra files last: a summary.json beside a stale
+    // steps.csv never appears, nor a certificate beside an older summary.
     auto rename = [&](const fs::path& from, const fs::path& to) {
         fs::rename(from, to, ec);
         if (ec) {
             const std::string why = ec.message();
-            fs::remove(summary_tmp, ec), fs::remove(steps_tmp, ec);
+            remove_written();
             throw OutputError("cannot write \"" + to.string() + "\" (" + why + ")");
         }
     };
+    std::size_t next = 0;
     if (with_steps) {
-        rename(steps_tmp, steps);
+        rename(written[next++], steps);
     } else if (fs::remove(steps, ec), ec) {  // an older run's table must not sit beside this summary
         const std::string why = ec.message();
-        fs::remove(summary_tmp, ec);
+        remove_written();
         throw OutputError("cannot remove the older \"" + steps.string() + "\" (" + why + ")");
     }
-    rename(summary_tmp, summary);
+    rename(written[next++], summary);
+    for (std::size_t i = 0; i < after.size(); ++i) rename(written[next++], targets[2 + i]);
+    sync_directory(fs::path(dir));
 }
 
 std::string summary_text(const RunOutput& out) {

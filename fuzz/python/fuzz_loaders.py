@@ -77,17 +77,29 @@ def vecto(data: bytes) -> None:
         _check(e)
 
 
+SEED_BYTES = 4096  # a reference file longer than this seeds with its first lines only (see seeds)
+
+
 def seeds(out: pathlib.Path) -> int:
-    """Seeds for `vecto` from the VECTO reference files (../shared, never copied into the repo)."""
+    """Seeds for `vecto` from the VECTO reference files (../shared, never copied into the repo).
+
+    A long table (a .vmap of 1,500 lines, a .vdri of a whole mission) seeds with its header and
+    first rows, cut at a line end within SEED_BYTES: the readers go through the same code per row,
+    and a mutated 64 KB file costs the pure-Python reader ~15x the time of a 4 KB one, so the
+    harness ran ~50 exec/s instead of hundreds (docs/robustness.md, exec counts)."""
     shared = pathlib.Path(__file__).resolve().parents[3] / "shared" / "reference" / "vecto"
     out.mkdir(parents=True, exist_ok=True)
     n = 0
     for i, (suffix, _) in enumerate(VECTO):
         for p in sorted(shared.rglob("*" + suffix))[:3] if shared.is_dir() else []:
             data = p.read_bytes()
-            if len(data) <= 64 * 1024:
-                (out / f"{suffix[1:]}_{n}").write_bytes(bytes([i]) + data)
-                n += 1
+            if len(data) > SEED_BYTES:
+                cut = data.rfind(b"\n", 0, SEED_BYTES)
+                if suffix in (".vveh", ".veng", ".vgbx") or cut < 0:
+                    continue  # a JSON file cut short is only a syntax error: the small ones seed it
+                data = data[:cut + 1]
+            (out / f"{suffix[1:]}_{n}").write_bytes(bytes([i]) + data)
+            n += 1
     return n
 
 

@@ -6,13 +6,19 @@ passengers, model, cda_m2, rolling_resistance_coefficient, final_drive_ratio); a
 means "as in the vehicle file" (an empty vehicle or cycle: the embedded default). Lines starting
 with '#' are comments. Relative paths are relative to the RUNS file's folder.
 
+Each run's warnings (suspicious but valid input, docs/robustness.md rule 9) are its `warnings`
+(a JSON list in results.csv, a list of strings in results.parquet) and one line each on stderr
+(`hes batch: run <run_id>: warning: <field>: <reason>`, the first 10, then a count).
+
 Exit status: 0 when every run succeeded, 1 when some failed (each failure is a row of the
-results and a line on stderr), 2 for a bad RUNS file or option (one line naming file, row, field).
+results and a line on stderr), 2 for a bad RUNS file or option (one line naming file, row, field)
+and, with --strict, when a run had warnings (that run is a failed row with the [strict] message).
 """
 from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import sys
 
@@ -34,6 +40,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://host:8786 (with --backend dask)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--strict", action="store_true",
+                   help="treat warnings (suspicious but valid input, docs/robustness.md) as errors: such a run fails "
+                        "with the [strict] message and the exit status is 2")
 
 
 def read_runs_csv(path: str) -> list[dict]:
@@ -86,10 +95,15 @@ def main(args) -> int:
     os.makedirs(out, exist_ok=True)
     frame = batch(runs, workers=args.workers, backend=args.backend, scheduler=args.scheduler,
                   out=os.path.join(out, "results.parquet"), progress=False if args.no_progress else None,
-                  base_dir=os.path.dirname(os.path.abspath(args.runs)))
+                  base_dir=os.path.dirname(os.path.abspath(args.runs)), strict=args.strict)
     csv_path = os.path.join(out, "results.csv")
-    frame.to_csv(csv_path + ".tmp", index=False)
-    os.replace(csv_path + ".tmp", csv_path)
+    write_results_csv(frame, csv_path)
+    warned = [(run_id, w) for run_id, ws in zip(frame["run_id"], frame["warnings"]) if ws for w in ws]
+    for run_id, w in warned[:_MAX_ERRORS_SHOWN]:
+        sys.stderr.write(f"hes batch: run {run_id}: warning: {w}\n")
+    if len(warned) > _MAX_ERRORS_SHOWN:
+        sys.stderr.write(f"hes batch: ... and {len(warned) - _MAX_ERRORS_SHOWN} more warnings (see {csv_path}, column "
+                         "warnings)\n")
     failed = frame[frame["status"] != "ok"]
     for run_id, error in list(zip(failed["run_id"], failed["error"]))[:_MAX_ERRORS_SHOWN]:
         sys.stderr.write(f"hes batch: run {run_id}: {error}\n")
@@ -98,4 +112,16 @@ def main(args) -> int:
     sys.stdout.write(f"{len(frame)} runs: {len(frame) - len(failed)} ok, {len(failed)} failed; "
                      f"{frame.attrs['runs_simulated']} simulated, {frame.attrs['runs_reused']} taken from the earlier "
                      f"results; wrote {os.path.join(out, 'results.parquet')} and {csv_path}\n")
+    if frame.attrs["runs_refused_strict"]:
+        return 2
     return 1 if len(failed) else 0
+
+
+def write_results_csv(frame, path: str) -> None:
+    """results.csv: the frame with each run's warnings as a JSON list (empty cell for a failed
+    run), through a temporary file renamed after a checked write, flush and fsync."""
+    table = frame.copy()
+    table["warnings"] = [None if w is None else json.dumps(list(w), ensure_ascii=False) for w in frame["warnings"]]
+    from .outputs import write_atomic
+
+    write_atomic(path, lambda f: table.to_csv(f, index=False))

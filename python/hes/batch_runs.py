@@ -45,8 +45,9 @@ from .api import is_json_text, load_cycle, vehicle_input
 OVERRIDE_KEYS = ("cda_m2", "rolling_resistance_coefficient", "final_drive_ratio")
 RUN_KEYS = ("run_id", "vehicle", "cycle", "payload_fraction", "passengers", "model") + OVERRIDE_KEYS
 BACKENDS = ("threads", "processes", "dask")
-# Columns every result row has before the flattened summary.
-STATUS_COLUMNS = ("status", "error", "run_key", "vehicle_sha256", "cycle_sha256")
+# Columns every result row has before the flattened summary. `warnings`: the run's list of
+# warnings (summary.json's `warnings`, empty when none; None for a run that failed).
+STATUS_COLUMNS = ("status", "error", "warnings", "run_key", "vehicle_sha256", "cycle_sha256")
 # From the run's document "vehicle" section: the loading actually simulated.
 VEHICLE_COLUMNS = ("vehicle_name", "fuel", "mass_kg", "payload_kg")
 PROGRESS_MIN_RUNS = 200  # progress=None shows a bar only for batches at least this long, on a terminal
@@ -344,7 +345,8 @@ def flatten_document(document: dict) -> tuple:
     """The summary columns of one run as (names, numbers, texts): the whole cycle's fields by name
     (nested ones joined by dots, e.g. `energy_kwh.air_drag`), each phase's as
     `urban.co2_g_per_km`, the simulated mass and payload; texts are the vehicle's name and fuel.
-    `names` is one shared tuple per document layout; numbers may hold None (no value)."""
+    `names` is one shared tuple per document layout; numbers may hold None (no value). A fourth
+    element is the document's warnings."""
     summary, phases = document["summary"], document["phases"]
     values: list = []
     _walk(summary, values)
@@ -365,7 +367,7 @@ def flatten_document(document: dict) -> tuple:
         if len(names) != len(values):
             raise RuntimeError("summary document: names and values disagree")
         _SHAPES[shape] = names
-    return names, values, (vehicle.get("name"), vehicle.get("fuel"))
+    return names, values, (vehicle.get("name"), vehicle.get("fuel")), list(document.get("warnings", ()))
 
 
 # The table path: the core's summary_table gives the numbers of a call's runs as one float64
@@ -391,8 +393,9 @@ def _layout(columns: tuple, phases: tuple):
 
 def _table_summaries(vehicle, cycles: list, variants: list) -> list:
     """The summaries of the runs (cycles paired with variants as simulate_many pairs them) as
-    (names, numbers, texts), numbers a float64 row (NaN where the document has null)."""
-    columns, table = vehicle.summary_table(cycles, variants, 1, False)
+    (names, numbers, texts, warnings), numbers a float64 row (NaN where the document has null),
+    warnings the run's list (summary.json's `warnings`)."""
+    columns, table, warnings = vehicle.summary_table(cycles, variants, 1, False, True)
     columns = tuple(columns)
     texts = (vehicle.vehicle_name, vehicle.fuel)
     layouts = {}
@@ -410,7 +413,7 @@ def _table_summaries(vehicle, cycles: list, variants: list) -> list:
     for (names, index), rows in by_layout.values():
         block = table[rows][:, index] if len(by_layout) > 1 else table[:, index]
         for i, numbers in zip(rows, block):
-            out[i] = (names, numbers, texts)
+            out[i] = (names, numbers, texts, warnings[i])
     return out
 
 
@@ -589,7 +592,7 @@ def _job_result(future, job):
 
 def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", scheduler: Any = None,
           out: os.PathLike | str | None = None, progress: bool | None = None, base_dir: str | None = None,
-          chunk_size: int | None = None) -> pd.DataFrame:
+          chunk_size: int | None = None, strict: bool = False) -> pd.DataFrame:
     """Simulates many runs; returns one row per run in input order.
 
     runs: a list of dicts or a DataFrame with the keys `vehicle` (path, JSON text or dict;
@@ -602,16 +605,22 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
     the scheduler at `scheduler`, an address or a distributed.Client). out: Parquet file to
     stream results into and to resume from. progress: tqdm bar (None: on a terminal for batches
     of PROGRESS_MIN_RUNS runs or more). base_dir: where relative paths in runs resolve.
+    strict: a run with warnings fails (status "error", the one-line message of
+    `hes.simulate(..., strict=True)`, no numbers), as `--strict` does for `hes run`.
 
-    Columns: the run keys, `status` ("ok"/"error"), `error`, `run_key`, the vehicle and cycle
+    Columns: the run keys, `status` ("ok"/"error"), `error`, `warnings` (the run's list of
+    warnings, as `Result.warnings`; None for a failed run), `run_key`, the vehicle and cycle
     SHA-256, then the flattened summary (`co2_g_per_km`, `energy_kwh.air_drag`, ...,
     `urban.co2_g_per_km`, ...) and `vehicle_name`, `fuel`, `mass_kg`, `payload_kg`.
-    `df.attrs` holds `runs_simulated` and `runs_reused` (taken from `out`).
+    `df.attrs` holds `runs_simulated`, `runs_reused` (taken from `out`) and
+    `runs_refused_strict` (runs failed by strict=True for their warnings).
     """
     if backend not in BACKENDS:
         _error("backend", f'must be one of {", ".join(BACKENDS)}, got "{backend}"')
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         _error("workers", f"must be a whole number >= 1, got {workers!r}")
+    if not isinstance(strict, bool):
+        _error("strict", f"must be True or False, got {strict!r}")
     workers = _default_workers() if workers is None else workers
     specs = normalise_runs(runs, base_dir=base_dir)
     store = None
@@ -628,7 +637,7 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
     tasks = []
     for spec in specs:
         row = dict(spec.given)
-        row.update(status=None, error=None, run_key=None, vehicle_sha256=None, cycle_sha256=None)
+        row.update(status=None, error=None, warnings=None, run_key=None, vehicle_sha256=None, cycle_sha256=None)
         rows.append(row)
         try:
             base = inputs.vehicle(spec.vehicle)
@@ -714,15 +723,26 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
         bar.close()
         if store is not None and unsaved:
             save()
+    refused = 0
+    if strict:  # fresh and stored runs alike: a warning fails the run (hes::check_strict's message)
+        for i, summary in enumerate(summaries):
+            if summary is not None and summary[3]:
+                try:
+                    _core.check_strict_warnings(summary[3])
+                except _core.InputError as e:
+                    rows[i].update(status="error", error=_one_line(e))
+                    summaries[i] = None
+                    refused += 1
     frame = _frame(rows, summaries)
     if store is not None:
         store.finish(frame)
     frame.attrs["runs_simulated"] = len(tasks)
     frame.attrs["runs_reused"] = reused
+    frame.attrs["runs_refused_strict"] = refused
     return frame
 
 
-_TEXT_COLUMNS = frozenset(("run_id", "vehicle", "cycle", "model", "status", "error", "run_key", "vehicle_sha256",
+_TEXT_COLUMNS = frozenset(("run_id", "vehicle", "cycle", "model", "status", "error", "warnings", "run_key", "vehicle_sha256",
                            "cycle_sha256", "vehicle_name", "fuel"))
 
 
@@ -758,7 +778,12 @@ def _frame(rows: list, summaries: list) -> pd.DataFrame:
     data = {}
     for column in columns[:head]:
         values = [row[column] for row in rows]
-        if column in _TEXT_COLUMNS:
+        if column == "warnings":  # a list per run that has a summary (fresh or stored), None otherwise
+            values = np.empty(n, dtype=object)
+            for i, summary in enumerate(summaries):  # element by element: numpy would stack equal-length lists
+                values[i] = None if summary is None else list(summary[3])
+            data[column] = values
+        elif column in _TEXT_COLUMNS:
             data[column] = np.array(values, dtype=object)
         elif column == "passengers":
             mask = np.array([v is None for v in values], dtype=bool)

@@ -2,7 +2,8 @@
 
 Rows are written as they finish, each group as one complete Parquet file in `<out>.parts/`
 (an interrupted batch loses at most the rows not yet written, never the file). At the end the
-whole batch is written to `<out>` (through a temporary file and a rename) and the parts are
+whole batch is written to `<out>` (through a temporary file, fsync'ed, and a rename:
+hes.outputs.write_atomic; a failure is OutputError and leaves the older file) and the parts are
 removed. A new batch with the same `out` reads `<out>` and any parts left behind, and takes
 every row with status "ok" as done, by its `run_key`.
 """
@@ -15,6 +16,7 @@ import uuid
 import pandas as pd
 
 from . import _core
+from .outputs import write_atomic
 
 # Columns that belong to the run as asked now, not to a stored result.
 _RUN_COLUMNS = ("run_id", "vehicle", "cycle", "payload_fraction", "passengers", "model", "cda_m2",
@@ -61,7 +63,8 @@ class Store:
         return frame
 
     def done(self) -> dict:
-        """run_key -> (names, values) of the stored summary columns of each finished run."""
+        """run_key -> (names, values, texts, warnings) of the stored summary columns of each finished
+        run. A file without the `warnings` column (an older hes) counts as not done."""
         frames = []
         if os.path.exists(self.path):
             frames.append(self._read(self.path))
@@ -71,28 +74,34 @@ class Store:
                     frames.append(self._read(os.path.join(self.parts, name)))
         found = {}
         for frame in frames:
+            if "warnings" not in frame.columns:  # written before the batch kept warnings: run again
+                continue
             ok = frame[frame["status"] == "ok"]
-            names = tuple(c for c in ok.columns if c not in _RUN_COLUMNS and c not in _ROW_COLUMNS and c not in _TEXTS)
+            names = tuple(c for c in ok.columns if c not in _RUN_COLUMNS and c not in _ROW_COLUMNS and c not in _TEXTS
+                          and c != "warnings")
             # Numbers as float64 (NaN where none), as the result table turns fresh ones into.
             numbers = ok[list(names)].astype("float64").to_numpy().tolist() if names else [[]] * len(ok)
             texts = list(zip(*(ok[c].astype(object).where(ok[c].notna(), None).tolist() if c in ok.columns
                                else [None] * len(ok) for c in _TEXTS)))
-            for key, values, pair in zip(ok["run_key"], numbers, texts):
-                found[key] = (names, values, pair)
+            warnings = [[] if w is None else [str(x) for x in w] for w in ok["warnings"].tolist()]
+            for key, values, pair, warned in zip(ok["run_key"], numbers, texts, warnings):
+                found[key] = (names, values, pair, warned)
         return found
 
     def write_part(self, frame: pd.DataFrame) -> None:
         import pyarrow.parquet as pq
 
-        os.makedirs(self.parts, exist_ok=True)
+        try:
+            os.makedirs(self.parts, exist_ok=True)
+        except OSError as e:
+            raise _core.OutputError(f'cannot write "{self.parts}" ({e.strerror or e})') from None
         name = os.path.join(self.parts, f"part-{uuid.uuid4().hex}.parquet")
-        pq.write_table(_table(frame), name + ".tmp")
-        os.replace(name + ".tmp", name)
+        table = _table(frame)
+        write_atomic(name, lambda tmp: pq.write_table(table, tmp))
 
     def finish(self, frame: pd.DataFrame) -> None:
         import pyarrow.parquet as pq
 
-        tmp = self.path + ".tmp"
-        pq.write_table(_table(frame), tmp, row_group_size=10000)
-        os.replace(tmp, self.path)
+        table = _table(frame)
+        write_atomic(self.path, lambda tmp: pq.write_table(table, tmp, row_group_size=10000))
         shutil.rmtree(self.parts, ignore_errors=True)

@@ -112,6 +112,8 @@ def _vecto(args) -> int:
             if args.out:
                 vecto.compare.write_report(comparison, args.out, plots=not args.no_plots)
             return 0
+    except _core.OutputError:  # already one line naming the file (hes.outputs): exit 4 from main
+        raise
     except OSError as e:  # writing an output failed (disk full, permissions): not bad input
         where = getattr(e, "filename", None) or args.out
         sys.stderr.write(f"hes: error: cannot write {vecto.files.show(where, 200)} ({e.strerror or e})\n")

@@ -188,10 +188,10 @@ def test_parquet_streaming_and_resume(truck, tmp_path):
     runs = [{"vehicle": truck, "payload_fraction": p / 5, "run_id": f"p{p}"} for p in range(6)] + [{"vehicle": "nope.json"}]
     fresh = hes.batch(runs, workers=2)
     first = hes.batch(runs[:3], out=out, workers=2)
-    assert first.attrs == {"runs_simulated": 3, "runs_reused": 0}
+    assert first.attrs == {"runs_simulated": 3, "runs_reused": 0, "runs_refused_strict": 0}
     pd.testing.assert_frame_equal(pd.read_parquet(out), first)
     again = hes.batch(runs, out=out, workers=2)
-    assert again.attrs == {"runs_simulated": 3, "runs_reused": 3}  # the failed run is tried again, not reused
+    assert again.attrs == {"runs_simulated": 3, "runs_reused": 3, "runs_refused_strict": 0}  # the failed run is tried again, not reused
     pd.testing.assert_frame_equal(again, fresh)
     pd.testing.assert_frame_equal(pd.read_parquet(out), fresh)
     assert not os.path.exists(str(out) + ".parts")
@@ -290,7 +290,7 @@ def test_an_interrupted_batch_keeps_what_finished(tmp_path, monkeypatch):
     assert not out.exists() and len(list((tmp_path / "results.parquet.parts").glob("*.parquet"))) == 1
     monkeypatch.setattr(batch_runs, "run_chunk", real)
     resumed = hes.batch(runs, workers=1, out=out)
-    assert resumed.attrs == {"runs_simulated": 6, "runs_reused": 4}
+    assert resumed.attrs == {"runs_simulated": 6, "runs_reused": 4, "runs_refused_strict": 0}
     pd.testing.assert_frame_equal(resumed, hes.batch(runs, workers=2))
 
 
@@ -373,7 +373,8 @@ def test_summary_table_columns_are_the_documents_numbers(truck, cycle):
     columns, values = prepared.summary_table([three, flat], [{}, {"payload_fraction": 1.0}])
     assert values.shape == (2, len(columns)) and values.dtype == np.float64
     document = json.loads(prepared.run(three, ("cycle", cycle, "y"), {}, False).summary_json())
-    names, numbers, texts = batch_runs.flatten_document(document)
+    names, numbers, texts, warnings = batch_runs.flatten_document(document)
+    assert warnings == document["warnings"] == []
     assert len(set(columns)) == len(columns) and set(names) <= set(columns)
     for name, number in zip(names, numbers):
         got = values[0, columns.index(name)]
@@ -382,3 +383,81 @@ def test_summary_table_columns_are_the_documents_numbers(truck, cycle):
     phase_columns = [c for c in columns if "." in c and c.split(".")[0] in three.phase_names]
     assert phase_columns and np.isnan(values[1, [columns.index(c) for c in phase_columns]]).all()
     assert values[1, columns.index("steps")] == 4 - 1 and values[1, columns.index("payload_kg")] > values[0, columns.index("payload_kg")]
+
+
+# --- warnings and strict (docs/robustness.md rule 9, as every other front end) --------------------
+
+def test_batch_warnings_are_each_runs_warnings_and_strict_fails_those_runs(data_dir, repo):
+    """Each row's `warnings` is what hes.simulate gives the same run (the vehicle with the run's
+    variant: the final drive changes the imposed gears' engine speed); strict=True fails exactly
+    the runs with warnings, with hes.simulate(strict=True)'s message, and keeps the others."""
+    gear_1 = data_dir / "warn" / "cycle.gear__gear_1_at_80_kmh.csv"
+    idle = data_dir / "warn" / "cycle.speed_kmh__idle_only.csv"
+    runs = [{"run_id": "clean"},
+            {"run_id": "gear", "cycle": str(gear_1)},
+            {"run_id": "idle", "cycle": str(idle), "payload_fraction": 0.5},
+            {"run_id": "gear_fd", "cycle": str(gear_1), "final_drive_ratio": 2.0},
+            {"run_id": "lost", "vehicle": "missing.json"}]
+    df = hes.batch(runs, workers=2)
+    assert df["status"].tolist() == ["ok"] * 4 + ["error"]
+    expected = [hes.simulate(record_steps=False).warnings,
+                hes.simulate(cycle=gear_1, record_steps=False).warnings,
+                hes.simulate(cycle=idle, payload_fraction=0.5, record_steps=False).warnings,
+                hes.prepare().simulate(gear_1, final_drive_ratio=2.0, record_steps=False).warnings]
+    assert df["warnings"].tolist() == expected + [None]
+    assert expected[0] == [] and expected[1] and expected[2] and expected[1] != expected[3]
+    assert expected[1][0].startswith("cycle.gear: the imposed gears turn the engine beyond its full-load curve")
+    assert df.attrs["runs_refused_strict"] == 0
+
+    strict = hes.batch(runs, workers=2, strict=True)
+    assert strict["status"].tolist() == ["ok", "error", "error", "error", "error"]
+    assert strict.attrs["runs_refused_strict"] == 3
+    for i, kwargs in ((1, {"cycle": gear_1}), (2, {"cycle": idle, "payload_fraction": 0.5})):
+        with pytest.raises(hes.InputError) as e:
+            hes.simulate(record_steps=False, strict=True, **kwargs)
+        assert strict["error"][i] == str(e.value) and str(e.value).endswith("[strict]")
+        assert pd.isna(strict["co2_g"][i]) and strict["warnings"][i] is None
+    assert strict["co2_g"][0] == df["co2_g"][0] and strict["warnings"][0] == []
+    with pytest.raises(hes.InputError) as e:
+        hes.batch(runs, strict="yes")
+    assert e.value.field == "strict"
+
+
+def test_batch_warnings_survive_parquet_and_resume(data_dir, tmp_path):
+    pytest.importorskip("pyarrow")
+    gear_1 = str(data_dir / "warn" / "cycle.gear__gear_1_at_80_kmh.csv")
+    runs = [{"run_id": "clean"}, {"run_id": "gear", "cycle": gear_1}]
+    out = tmp_path / "results.parquet"
+    first = hes.batch(runs, out=out)
+    stored = pd.read_parquet(out)
+    assert [list(w) for w in stored["warnings"]] == first["warnings"].tolist()
+    again = hes.batch(runs, out=out)
+    assert again.attrs["runs_reused"] == 2 and again["warnings"].tolist() == first["warnings"].tolist()
+    # Stored runs are judged by strict too, without running again.
+    strict = hes.batch(runs, out=out, strict=True)
+    assert strict.attrs["runs_reused"] == 2 and strict["status"].tolist() == ["ok", "error"]
+    # A results file of a batch that kept no warnings: its runs are run again, not taken warning-less.
+    stored.drop(columns=["warnings"]).to_parquet(out)
+    old = hes.batch(runs, out=out)
+    assert old.attrs["runs_reused"] == 0 and old["warnings"].tolist() == first["warnings"].tolist()
+
+
+def test_hes_batch_prints_warnings_and_strict_exits_2(hes_command, data_dir, tmp_path):
+    pytest.importorskip("pyarrow")
+    gear_1 = data_dir / "warn" / "cycle.gear__gear_1_at_80_kmh.csv"
+    (tmp_path / "runs.csv").write_text(f"run_id,cycle\nclean,\ngear,{gear_1}\n")
+    expected = hes.simulate(cycle=gear_1, record_steps=False).warnings
+    out = tmp_path / "out"
+    done = subprocess.run([hes_command, "batch", str(tmp_path / "runs.csv"), "--out", str(out), "--no-progress"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.splitlines() == [f"hes batch: run gear: warning: {w}" for w in expected]
+    csv = pd.read_csv(out / "results.csv")
+    assert [json.loads(w) for w in csv["warnings"]] == [[], expected]
+    strict = subprocess.run([hes_command, "batch", str(tmp_path / "runs.csv"), "--out", str(out), "--strict",
+                             "--no-progress"], capture_output=True, text=True)
+    assert strict.returncode == 2, strict.stderr
+    lines = strict.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hes batch: run gear: cycle.gear: ") and lines[0].endswith("[strict]")
+    csv = pd.read_csv(out / "results.csv")
+    assert csv["status"].tolist() == ["ok", "error"] and pd.isna(csv["warnings"][1])

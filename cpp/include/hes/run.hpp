@@ -59,6 +59,9 @@ std::vector<std::string> run_warnings(const Vehicle& vehicle, const Cycle& cycle
 // --strict / strict=True: a run with warnings is bad input (InputError naming the first
 // warning's field; the reason counts the others).
 void check_strict(const RunOutput& out);
+// The same for a list of warnings (hes.batch's strict=True): throws the InputError check_strict
+// throws for a run with these warnings; returns when there are none.
+void check_strict_warnings(const std::vector<std::string>& warnings);
 
 // Reads the files (or embedded defaults) and simulates.
 RunOutput run(const RunRequest& request);
@@ -94,18 +97,28 @@ struct SummaryTable {
     std::vector<std::string> columns;
     std::vector<double> values;  // rows x columns.size(), row-major
     std::size_t rows = 0;
+    // Per run, its warnings (run_warnings, as summary.json's `warnings`); filled with with_warnings.
+    std::vector<std::vector<std::string>> warnings;
 };
 SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
-                                const std::vector<Variant>& variants, unsigned threads, bool record_steps);
+                                const std::vector<Variant>& variants, unsigned threads, bool record_steps,
+                                bool with_warnings = false);
 
 // Result files: summary JSON (text) and the per-step CSV.
 std::string summary_json(const RunOutput& out);
 std::string steps_csv(const RunOutput& out);
-// Writes <dir>/summary.json and, when steps were recorded, <dir>/steps.csv; creates dir. Each is
-// written to a temporary file in dir and renamed after a checked flush and close; a failure
+// Writes <dir>/summary.json and, when steps were recorded, <dir>/steps.csv, then the files of
+// `after` (e.g. certificate.json); creates dir. Every file is first written to a temporary file
+// in dir with a checked write, flush, fsync and close; only when all are written are they renamed,
+// steps.csv first, summary.json next, `after` in its order, and the folder is fsync'ed. A failure
 // removes the temporaries and throws OutputError, leaving the folder as it was. Without steps an
 // older steps.csv is removed. An output that is one of out.inputs is refused (InputError "out").
-void write_outputs(const std::string& dir, const RunOutput& out);
+// HES_NO_FSYNC=1 in the environment skips the fsyncs (to measure their cost only).
+struct OutputFile {
+    std::string name;  // a file name in dir (not summary.json or steps.csv)
+    std::string text;
+};
+void write_outputs(const std::string& dir, const RunOutput& out, const std::vector<OutputFile>& after = {});
 
 // Human summary printed by both command lines.
 std::string summary_text(const RunOutput& out);

@@ -74,20 +74,24 @@ class Certificate:
     cycle_frame: Any = field(repr=False, default=None)  # the real-road cycle (DataFrame) when smoothed
 
     def write(self, out_dir: os.PathLike | str, *, report: bool = True) -> list[str]:
-        """Writes certificate.json, report.html (unless report=False), summary.json and steps.csv."""
-        os.makedirs(out_dir, exist_ok=True)
-        self.result.write(out_dir)
-        paths = [os.path.join(out_dir, "certificate.json")]
-        with open(paths[0], "w") as f:
-            json.dump(self.document, f, indent=1)
-            f.write("\n")
+        """Writes certificate.json, report.html (unless report=False), summary.json and steps.csv.
+
+        Every file's text is made first and written to a temporary file (checked write, flush,
+        fsync); only then are they renamed: steps.csv, summary.json, report.html, certificate.json
+        last (docs/robustness.md rule 3). A failure (OutputError) leaves the folder as it was.
+        Without a report an older report.html is removed (it would describe another run)."""
+        files = []
         if report:
             from .report import html_report
 
-            paths.append(os.path.join(out_dir, "report.html"))
-            with open(paths[-1], "w", encoding="utf-8") as f:
-                f.write(html_report(self))
-        return paths
+            files.append(("report.html", html_report(self)))
+        files.append(("certificate.json", json.dumps(self.document, indent=1) + "\n"))
+        self.result._output.write(os.fsencode(out_dir), files)
+        if not report:
+            from ..outputs import remove_stale
+
+            remove_stale(os.path.join(out_dir, "report.html"))
+        return [os.path.join(out_dir, name) for name, _ in reversed(files)]
 
     def text(self) -> str:
         """The human summary `hes certify` prints."""

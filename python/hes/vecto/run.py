@@ -13,7 +13,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -507,21 +506,14 @@ def _check_outputs(plan: JobPlan, out, record_steps) -> None:
 
 
 def write_atomic(path: Path, write) -> None:
-    """`write(tmp_path)` into a temporary file beside `path`, then renamed over it: a reader never
-    sees a half-written file, and a failed write leaves the old one."""
+    """`write(tmp_path)` into a temporary file beside `path`, fsync'ed, then renamed over it: a
+    reader never sees a half-written file, and a failed write (OutputError) leaves the old one
+    (hes.outputs.write_atomic)."""
+    from ..outputs import write_atomic as _write_atomic
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    _write_atomic(path, write)
 
 
 def _pyarrow_available() -> bool:
@@ -540,15 +532,23 @@ def write_outputs(job_run: JobRun, out_dir) -> list:
     out.mkdir(parents=True, exist_ok=True)
     written = []
     summary = job_run.summary
-    write_atomic(out / "summary.csv", lambda p: summary.to_csv(p, index=False, float_format="%.10g"))
-    written.append(out / "summary.csv")
-    if _pyarrow_available():
-        write_atomic(out / "summary.parquet", lambda p: summary.to_parquet(p, index=False))
-        written.append(out / "summary.parquet")
+    # The step tables first, the summaries after them, run.json (which lists the outputs) last: a
+    # summary never sits beside a missing or older step table (docs/robustness.md rule 3).
+    step_paths = []
     for name, steps in job_run.steps.items():
         path = out / "steps" / f"{name}.csv"
         write_atomic(path, lambda p, s=steps: s.to_csv(p, index=False, float_format="%.10g"))
-        written.append(path)
+        step_paths.append(path)
+    if not record_steps:  # an older run's step tables of these runs must not sit beside the new summary
+        from ..outputs import remove_stale
+
+        for r in job_run.plan.runs:
+            remove_stale(out / "steps" / f"{r.name}.csv")
+    if _pyarrow_available():
+        write_atomic(out / "summary.parquet", lambda p: summary.to_parquet(p, index=False))
+        written.append(out / "summary.parquet")
+    write_atomic(out / "summary.csv", lambda p: summary.to_csv(p, index=False, float_format="%.10g"))
+    written = [out / "summary.csv"] + written + step_paths
     document = dict(job_run.document, outputs=[str(p.relative_to(out)) for p in written] + ["run.json"])
     write_atomic(out / "run.json", lambda p: Path(p).write_text(json.dumps(document, indent=1, default=str) + "\n"))
     written.append(out / "run.json")

@@ -1,0 +1,81 @@
+"""Result files written so that a failure never leaves a half-written or mixed result
+(docs/robustness.md, rule 3): each file goes to a temporary file in its own folder, is written,
+flushed, fsync'ed and closed with every step checked, and is then renamed over the old one. A
+failure removes the temporary and raises hes._core.OutputError (`cannot write "<file>" (<reason>)`,
+exit 4 from the command lines), leaving the older file as it was.
+
+The front ends write a result's files in one order: the detail tables first (steps.csv,
+steps/<run>.csv), the summary that points at them last (summary.json, certificate.json,
+run.json), so a summary never sits beside a missing or older table.
+"""
+from __future__ import annotations
+
+import os
+import re
+import uuid
+from typing import Callable
+
+from . import _core
+
+
+def _output_error(path, e: BaseException) -> _core.OutputError:
+    text = str(e).strip()
+    code = getattr(e, "errno", None)
+    if not code:  # pyarrow: "Error writing bytes to file. Detail: [errno 27] File too large"
+        found = re.search(r"\[errno (\d+)\]", text)
+        code = int(found.group(1)) if found else None
+    reason = os.strerror(code) if code else (text.splitlines()[0][:300] if text else type(e).__name__)
+    return _core.OutputError(f'cannot write "{os.fsdecode(os.fspath(path))}" ({reason})')
+
+
+def fsync_path(path) -> None:
+    """Flushes a written file's data to the disk (so that after a crash the renamed file is whole)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_atomic(path, write: Callable[[str], object], *, sync: bool = True) -> None:
+    """`write(tmp)` writes the file at the path `tmp` (a temporary beside `path`, created by the
+    writer with the usual permissions); it is then fsync'ed (sync=True) and renamed to `path`.
+    Any failure (a full disk, a file-size limit, a read-only folder) removes the temporary and
+    raises OutputError naming `path`; the older `path`, if any, is untouched."""
+    path = os.fspath(path)
+    folder, name = os.path.split(path)
+    tmp = os.path.join(folder, f".{name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        write(tmp)
+        if sync:
+            fsync_path(tmp)
+        os.replace(tmp, path)
+    except BaseException as e:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(e, OSError) and not isinstance(e, _core.OutputError):
+            raise _output_error(path, e) from None
+        raise
+
+
+def write_text_atomic(path, text: str, *, sync: bool = True) -> None:
+    """write_atomic for text (UTF-8)."""
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+
+    write_atomic(path, write, sync=sync)
+
+
+def remove_stale(path) -> None:
+    """Removes an older output that this run does not write (a step table beside a summary-only
+    result); OutputError when it cannot be removed."""
+    try:
+        os.unlink(path)
+    except FileNotFoundError:
+        pass
+    except OSError as e:
+        raise _core.OutputError(f'cannot remove the older "{os.fsdecode(os.fspath(path))}" ({e.strerror or e})') from None

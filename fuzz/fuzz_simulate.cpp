@@ -1,13 +1,20 @@
 // libFuzzer harness: the simulation over arbitrary numeric content of a valid structure. The
 // structure is the small test vehicle (tests/data/small_vehicle.json) and a cycle of time, speed,
 // grade (or altitude) and optional gear columns; the fuzz input chooses which of the vehicle's
-// numbers to replace and by what, and every number of the cycle. The vehicle goes through the
+// numbers to replace and by what, and every number of the cycle (up to kMaxSamples samples). The vehicle goes through the
 // validator (hes::load_vehicle_document) and the cycle through hes::build_cycle exactly as a file
 // would; what passes them is simulated by hes::run_loaded, which checks every result for NaN and
 // infinity. Allowed outcomes: a finite result, hes::InputError (the input was refused) or
 // hes::DivergedError (docs/robustness.md rule 5: an input rule too loose, reported, never a NaN
 // in a result). With HES_FUZZ_STRICT=1 in the environment a DivergedError is a finding too.
 // Anything else (another exception, a crash, UB, a leak) is a finding.
+//
+// Cost: one execution is dominated by the simulation, ~25-60 us per step under the sanitizers
+// and coverage instrumentation (a random trace is mostly steps the vehicle cannot follow, each
+// a bisection over reduced speeds), so the cycle is bounded to kMaxSamples samples: every step
+// runs the same code, and the state a step carries (gear, engine history, neutral time, phase)
+// changes within a few steps. An input that changes no vehicle number reuses the vehicle
+// validated once at start-up (the same document gives the same vehicle).
 //
 // Input layout: byte 0 = k, the number of vehicle numbers to change; then k records of 10 bytes
 // (2 bytes: which number, in document order; 8 bytes: the new value as a raw IEEE double when the
@@ -37,7 +44,9 @@
 
 namespace {
 
+constexpr std::size_t kMaxSamples = 64;
 nlohmann::json g_vehicle;
+hes::Vehicle g_base;  // g_vehicle validated once (hes::load_vehicle_document)
 std::vector<std::string> g_paths;  // JSON pointers of the vehicle's numbers, in document order
 bool g_strict = false;
 
@@ -65,6 +74,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
     ss << in.rdbuf();
     g_vehicle = nlohmann::json::parse(ss.str());
     collect(g_vehicle, "");
+    g_base = hes::load_vehicle_document(g_vehicle);
     const char* strict = std::getenv("HES_FUZZ_STRICT");
     g_strict = strict && std::strcmp(strict, "1") == 0;
     return 0;
@@ -73,8 +83,10 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     std::size_t at = 0;
     if (size < 2) return 0;
-    nlohmann::json doc = g_vehicle;
+    nlohmann::json doc;
     const std::size_t k = data[at++] % 8;
+    const bool changed = k > 0 && at + 10 <= size;
+    if (changed) doc = g_vehicle;
     for (std::size_t r = 0; r < k && at + 10 <= size; ++r, at += 10) {
         const unsigned index = data[at] | (data[at + 1] << 8);
         const nlohmann::json::json_pointer ptr(g_paths[(index & 0x7fff) % g_paths.size()]);
@@ -90,7 +102,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     hes::CycleColumns c;
     double t = 0;
     const std::size_t width = raw ? 32 : 4;
-    for (; at + width <= size && c.time_s.size() < 200; at += width) {
+    for (; at + width <= size && c.time_s.size() < kMaxSamples; at += width) {
         double dt, v, g, gear;
         if (raw) {
             dt = read_double(data + at), v = read_double(data + at + 8), g = read_double(data + at + 16);
@@ -106,7 +118,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         if (gears) c.gear.push_back(gear);
     }
     try {
-        hes::Vehicle vehicle = hes::load_vehicle_document(doc);
+        hes::Vehicle vehicle = changed ? hes::load_vehicle_document(doc) : g_base;
         const hes::Cycle cycle = hes::build_cycle(c, "cycle");
         hes::Options options;
         if (mode & 8) hes::set_model(options, "vecto", {});

@@ -33,8 +33,16 @@ VECTO = ((".vveh", vfiles.read_json), (".veng", vfiles.read_json), (".vgbx", vfi
          (".vfld", vfiles.read_vfld), (".vmap", vfiles.read_vmap), (".vtlm", vfiles.read_vtlm),
          (".vrlm", vfiles.read_vrlm), (".vacc", vfiles.read_vacc), (".vdri", vfiles.read_vdri),
          (".vsum", vfiles.read_vsum), (".vmod", vfiles.read_vmod))
-_DIR = tempfile.mkdtemp(prefix="hes-fuzz-")
+# The input file of each execution lives in memory (tmpfs) where there is one: on this project's
+# machine an open() of a file on the shared disk took ~3.5 ms of wall time (the CPU work of an
+# execution is ~0.5 ms), so the harnesses waited on the disk most of the time (~250 exec/s
+# instead of ~1,800). The file still goes through the API as a user's file does, and is removed
+# after each execution (libFuzzer ends the process without running atexit handlers).
+_SHM = "/dev/shm"
+_DIR = _SHM if os.path.isdir(_SHM) and os.access(_SHM, os.W_OK) else tempfile.gettempdir()
+_STEM = os.path.join(_DIR, f"hes-fuzz-{os.getpid()}-input")
 SHORT = {"time_s": [0.0, 1.0, 2.0, 3.0], "speed_kmh": [0.0, 3.6, 7.2, 7.2]}
+SHORT_CYCLE = api.load_cycle(SHORT)[0]  # built once: the same cycle every execution
 
 
 STRICT = os.environ.get("HES_FUZZ_STRICT") == "1"
@@ -52,29 +60,33 @@ def native(data: bytes) -> None:
     if not data:
         return
     suffix, role = NATIVE[data[0] % len(NATIVE)]
-    path = os.path.join(_DIR, "input" + suffix)
+    path = _STEM + suffix
     with open(path, "wb") as f:
         f.write(data[1:])
     try:
         if role == "vehicle":
-            hes.simulate(path, SHORT)
+            hes.simulate(path, SHORT_CYCLE)
         else:
             api.load_cycle(path)
     except Exception as e:  # noqa: BLE001 - anything but InputError is a finding
         _check(e)
+    finally:
+        os.unlink(path)
 
 
 def vecto(data: bytes) -> None:
     if not data:
         return
     suffix, reader = VECTO[data[0] % len(VECTO)]
-    path = os.path.join(_DIR, "input" + suffix)
+    path = _STEM + suffix
     with open(path, "wb") as f:
         f.write(data[1:])
     try:
         reader(path)
     except Exception as e:  # noqa: BLE001
         _check(e)
+    finally:
+        os.unlink(path)
 
 
 SEED_BYTES = 4096  # a reference file longer than this seeds with its first lines only (see seeds)

@@ -37,7 +37,12 @@ def fsync_path(path) -> None:
         os.close(fd)
 
 
-def write_atomic(path, write: Callable[[str], object], *, sync: bool = True) -> None:
+# HES_NO_FSYNC=1 in the environment skips the fsyncs, as it does for the C++ writer (for scratch
+# outputs on a slow disk; docs/robustness.md rule 3 has the measured cost).
+SYNC = os.environ.get("HES_NO_FSYNC") != "1"
+
+
+def write_atomic(path, write: Callable[[str], object], *, sync: bool | None = None) -> None:
     """`write(tmp)` writes the file at the path `tmp` (a temporary beside `path`, created by the
     writer with the usual permissions); it is then fsync'ed (sync=True) and renamed to `path`.
     Any failure (a full disk, a file-size limit, a read-only folder) removes the temporary and
@@ -45,6 +50,8 @@ def write_atomic(path, write: Callable[[str], object], *, sync: bool = True) -> 
     path = os.fspath(path)
     folder, name = os.path.split(path)
     tmp = os.path.join(folder, f".{name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    if sync is None:
+        sync = SYNC
     try:
         write(tmp)
         if sync:
@@ -60,7 +67,7 @@ def write_atomic(path, write: Callable[[str], object], *, sync: bool = True) -> 
         raise
 
 
-def write_text_atomic(path, text: str, *, sync: bool = True) -> None:
+def write_text_atomic(path, text: str, *, sync: bool | None = None) -> None:
     """write_atomic for text (UTF-8)."""
     def write(tmp):
         with open(tmp, "w", encoding="utf-8") as f:

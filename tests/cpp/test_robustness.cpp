@@ -108,6 +108,39 @@ TEST(Robustness, NoStepsRemovesAnOlderStepTable) {
     fs::remove_all(dir);
 }
 
+std::string slurp(const fs::path& p) {
+    std::ostringstream text;
+    text << std::ifstream(p, std::ios::binary).rdbuf();
+    return text.str();
+}
+
+// All of a result's files are written before any is renamed: a failure writing the last one (here
+// a certificate whose temporary cannot be created) leaves the older summary, steps and certificate.
+TEST(Robustness, AFailureWritingALaterFileLeavesTheOlderResultWhole) {
+    const fs::path dir = fresh_dir("after");
+    hes::write_outputs(dir.string(), hes::run({}), {{"certificate.json", "{\"run\": 1}\n"}});
+    const std::string summary = slurp(dir / "summary.json"), steps = slurp(dir / "steps.csv");
+    ASSERT_EQ(slurp(dir / "certificate.json"), "{\"run\": 1}\n");
+    hes::RunRequest rq;
+    rq.loading.payload_fraction = 1.0;  // another result: other numbers in both files
+    const hes::RunOutput second = hes::run(rq);
+    ASSERT_NE(hes::summary_json(second), summary);
+    const fs::path blocker = dir / ("certificate.json.tmp." + std::to_string(static_cast<long>(getpid())));
+    fs::create_directory(blocker);
+    EXPECT_THROW(hes::write_outputs(dir.string(), second, {{"certificate.json", "{\"run\": 2}\n"}}), hes::OutputError);
+    fs::remove(blocker);
+    EXPECT_EQ(slurp(dir / "summary.json"), summary);
+    EXPECT_EQ(slurp(dir / "steps.csv"), steps);
+    EXPECT_EQ(slurp(dir / "certificate.json"), "{\"run\": 1}\n");
+    std::size_t files = 0;
+    for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+    EXPECT_EQ(files, 3u) << "a temporary was left behind";
+    // An extra file may not stand in for the run's own files.
+    EXPECT_THROW(hes::write_outputs(dir.string(), second, {{"summary.json", "x"}}), std::invalid_argument);
+    EXPECT_THROW(hes::write_outputs(dir.string(), second, {{"sub/x.json", "x"}}), std::invalid_argument);
+    fs::remove_all(dir);
+}
+
 TEST(Robustness, AnInputIsNeverOverwritten) {
     const fs::path dir = fresh_dir("same");
     const fs::path cycle = dir / "summary.json";  // a cycle file that happens to carry this name

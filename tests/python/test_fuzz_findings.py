@@ -43,3 +43,23 @@ def test_finding_is_a_one_line_input_error_everywhere(path, hes_command, hes_cli
         assert p.returncode == 2, (command, text)
         lines = text.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: {EXPECTED[path.name]}"), (command, text)
+
+
+@pytest.mark.parametrize("mode", ["native", "vecto"])
+def test_the_atheris_harnesses_replay_their_seeds_and_leave_no_input_file(mode, tmp_path):
+    """The Python harnesses (fuzz/python/fuzz_loaders.py) run their seed corpus clean (-runs=0:
+    each seed once, no mutation) and remove the per-execution input file they write to tmpfs."""
+    import glob
+    import sys
+
+    from conftest import REPO
+
+    pytest.importorskip("atheris")
+    pattern = "/dev/shm/hes-fuzz-*-input*"
+    before = set(glob.glob(pattern))
+    p = subprocess.run([sys.executable, str(REPO / "fuzz" / "python" / "fuzz_loaders.py"), mode, "-runs=0",
+                        str(tmp_path), str(REPO / "fuzz" / "corpus" / f"py_{mode}")],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "INITED" in p.stderr and "Done" in p.stderr, p.stderr[-3000:]
+    assert set(glob.glob(pattern)) == before

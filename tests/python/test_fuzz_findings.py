@@ -55,11 +55,10 @@ def test_the_atheris_harnesses_replay_their_seeds_and_leave_no_input_file(mode, 
     from conftest import REPO
 
     pytest.importorskip("atheris")
-    pattern = "/dev/shm/hes-fuzz-*-input*"
-    before = set(glob.glob(pattern))
-    p = subprocess.run([sys.executable, str(REPO / "fuzz" / "python" / "fuzz_loaders.py"), mode, "-runs=0",
-                        str(tmp_path), str(REPO / "fuzz" / "corpus" / f"py_{mode}")],
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-3000:]
-    assert "INITED" in p.stderr and "Done" in p.stderr, p.stderr[-3000:]
-    assert set(glob.glob(pattern)) == before
+    p = subprocess.Popen([sys.executable, str(REPO / "fuzz" / "python" / "fuzz_loaders.py"), mode, "-runs=0",
+                          str(tmp_path), str(REPO / "fuzz" / "corpus" / f"py_{mode}")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, stderr = p.communicate(timeout=600)
+    assert p.returncode == 0, stderr[-3000:]
+    assert "INITED" in stderr and "Done" in stderr, stderr[-3000:]
+    assert glob.glob(f"/dev/shm/hes-fuzz-{p.pid}-input*") == []  # this process's input file is gone

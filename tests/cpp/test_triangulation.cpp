@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -334,4 +335,50 @@ TEST(Triangulation, DefaultConstructedMapIsEmpty) {
     EXPECT_EQ(m.triangle_count(), 0u);
     EXPECT_TRUE(std::isnan(m(0.0, 0.0)));
     EXPECT_FALSE(m.contains(0.0, 0.0));
+}
+
+// The bucket index is a short cut that must never change a result: from the same cursor, the
+// indexed lookup and the plain walk give the same bits (NaN alike) and, wherever there is a value,
+// leave the cursor on the same triangle. Probed with random jumps, points on the data lines
+// (the ambiguous case: on a triangle edge either triangle accepts the point), the data points
+// themselves and points around and far beyond the hull.
+TEST(Triangulation, IndexedLookupEqualsTheWalkBitForBit) {
+    const std::vector<Cloud> clouds = {random_cloud(300, 5), grid_cloud(), curved_rows_cloud(), curved_rows_cloud(2e-9)};
+    for (std::size_t ci = 0; ci < clouds.size(); ++ci) {
+        const Cloud& c = clouds[ci];
+        const TriangulatedMap m = make(c);
+        const auto [xl, xh] = std::minmax_element(c.x.begin(), c.x.end());
+        const auto [yl, yh] = std::minmax_element(c.y.begin(), c.y.end());
+        const double wx = *xh - *xl, wy = *yh - *yl;
+        std::mt19937_64 rng(ci + 1);
+        std::uniform_real_distribution<double> u(-0.3, 1.3), near(-0.02, 0.02);
+        std::uniform_int_distribution<std::size_t> pick(0, c.x.size() - 1);
+        std::size_t cursor = 0;
+        int values = 0, nans = 0;
+        double x = *xl, y = *yl;
+        for (int k = 0; k < 20000; ++k) {
+            switch (k % 5) {
+                case 0: x = *xl + u(rng) * wx, y = *yl + u(rng) * wy; break;               // anywhere
+                case 1: x += near(rng) * wx, y += near(rng) * wy; break;                  // a small move
+                case 2: x = c.x[pick(rng)], y = *yl + u(rng) * wy; break;                 // on a speed line
+                case 3: { const std::size_t a = pick(rng), b = pick(rng);                 // on a segment
+                          const double s = std::uniform_real_distribution<double>(0, 1)(rng);
+                          x = c.x[a] + s * (c.x[b] - c.x[a]), y = c.y[a] + s * (c.y[b] - c.y[a]); } break;
+                default: { const std::size_t a = pick(rng); x = c.x[a], y = c.y[a]; } break;  // a data point
+            }
+            std::size_t indexed = cursor, walked = cursor;
+            const double vi = m(x, y, indexed), vw = m.walk_lookup(x, y, walked);
+            if (std::isnan(vw)) {
+                ++nans;
+                ASSERT_TRUE(std::isnan(vi)) << "cloud " << ci << " at " << x << ", " << y;
+            } else {
+                ++values;
+                ASSERT_EQ(std::memcmp(&vi, &vw, sizeof vi), 0) << "cloud " << ci << " at " << x << ", " << y << ": " << vi << " vs " << vw;
+                ASSERT_EQ(indexed, walked) << "cloud " << ci << " at " << x << ", " << y;
+            }
+            cursor = walked;
+        }
+        EXPECT_GT(values, 10000) << ci;
+        EXPECT_GT(nans, 1000) << ci;
+    }
 }

@@ -443,6 +443,8 @@ TriangulatedMap::TriangulatedMap(const std::vector<double>& x, const std::vector
     tri.finish();
 
     cells_.reserve(tri.triangles().size());
+    std::vector<double> rounding, max_gradient;  // per cell: bound on a coordinate's rounding error, largest |grad l|
+    double acceptance_reach = 0;  // how far outside any triangle rounding lets its computed coordinates all be >= 0
     for (const Triangle& t : tri.triangles()) {
         const Pt &p0 = pts[t.v[0]], &p1 = pts[t.v[1]], &p2 = pts[t.v[2]];
         const double e1x = p1.x - p0.x, e1y = p1.y - p0.y, e2x = p2.x - p0.x, e2y = p2.y - p0.y;
@@ -469,13 +471,52 @@ TriangulatedMap::TriangulatedMap(const std::vector<double>& x, const std::vector
             c.sliver = static_cast<std::int32_t>(slivers_.size());
             slivers_.push_back({{p0.x, p1.x, p2.x}, {p0.y, p1.y, p2.y}, {z[t.v[0]], z[t.v[1]], z[t.v[2]]}, det});
         }
+        c.robust = std::numeric_limits<double>::infinity();
         cells_.push_back(c);
         // The tolerant region of a triangle is the triangle scaled by 1 + 3e-6 about its centroid,
         // so it reaches at most 2e-6 of the triangle's diameter beyond it.
         const double diameter = std::max({std::hypot(e1x, e1y), std::hypot(e2x, e2y),
                                           std::hypot(p2.x - p1.x, p2.y - p1.y)});
         tolerance_reach_ = std::max(tolerance_reach_, 3.0 * kTolerance * diameter);
+        // For a point near the triangle, l1 = b11*dx + b12*dy carries at most about 6 roundings of
+        // |b11 dx| + |b12 dy| <= amplification, l0 = 1 - l1 - l2 both errors and two more roundings;
+        // 16x that (and 1e-12 for the double-double coordinates of slivers) is a safe bound. All
+        // coordinates >= -e is the triangle scaled by 1 + 3e about its centroid.
+        const double e = c.sliver < 0 ? (16.0 * amplification + 8.0) * std::numeric_limits<double>::epsilon() : 1e-12;
+        rounding.push_back(e);
+        max_gradient.push_back(std::max({std::hypot(c.b11, c.b12), std::hypot(c.b21, c.b22),
+                                         std::hypot(c.b11 + c.b21, c.b12 + c.b22)}));
+        acceptance_reach = std::max(acceptance_reach, 3.0 * e * diameter);
     }
+    // A point whose true coordinates in a triangle T all exceed acceptance_reach / height lies
+    // farther than acceptance_reach from T's edges, so no other triangle's computed coordinates can
+    // all be >= 0 there: the walk, from any cursor, ends in T (and, being inside the hull by more
+    // than that, never at a hull edge). Its computed coordinates must then be at least
+    // e + reach * |grad l| (the height is 1 / |grad l|); doubled for the rounding of this bound.
+    for (std::size_t i = 0; i < cells_.size(); ++i)
+        if (cells_[i].sliver < 0) cells_[i].robust = 2.0 * (rounding[i] + acceptance_reach * max_gradient[i]);
+    build_buckets(*x_lo, *x_hi, *y_lo, *y_hi);
+}
+
+void TriangulatedMap::build_buckets(double x_lo, double x_hi, double y_lo, double y_hi) {
+    // About four buckets per triangle, at most 256 x 256.
+    const double side = std::ceil(std::sqrt(4.0 * static_cast<double>(cells_.size())));
+    grid_nx_ = grid_ny_ = static_cast<std::int32_t>(std::min(256.0, std::max(1.0, side)));
+    grid_x0_ = x_lo, grid_y0_ = y_lo;
+    grid_sx_ = x_hi > x_lo ? grid_nx_ / (x_hi - x_lo) : 0.0;
+    grid_sy_ = y_hi > y_lo ? grid_ny_ / (y_hi - y_lo) : 0.0;
+    bucket_start_.assign(static_cast<std::size_t>(grid_nx_) * static_cast<std::size_t>(grid_ny_), 0);
+    std::size_t cursor = 0;
+    for (std::int32_t j = 0; j < grid_ny_; ++j)
+        for (std::int32_t k = 0; k < grid_nx_; ++k) {
+            const std::int32_t i = j % 2 ? grid_nx_ - 1 - k : k;  // boustrophedon: short walks
+            const double x = grid_x0_ + (i + 0.5) * (x_hi - x_lo) / grid_nx_;
+            const double y = grid_y0_ + (j + 0.5) * (y_hi - y_lo) / grid_ny_;
+            Weights b;
+            walk(x, y, cursor, b);  // outside the hull: the cursor is left at a hull triangle
+            bucket_start_[static_cast<std::size_t>(j) * static_cast<std::size_t>(grid_nx_) + static_cast<std::size_t>(i)] =
+                static_cast<std::int32_t>(cursor < cells_.size() ? cursor : 0);
+        }
 }
 
 TriangulatedMap::Weights TriangulatedMap::weights(const Cell& c, double x, double y) const {
@@ -496,13 +537,16 @@ TriangulatedMap::Weights TriangulatedMap::weights(const Cell& c, double x, doubl
     return b;
 }
 
-std::ptrdiff_t TriangulatedMap::locate(double x, double y, std::size_t& cursor) const {
+std::ptrdiff_t TriangulatedMap::walk(double x, double y, std::size_t& cursor, Weights& out) const {
     if (cells_.empty() || !std::isfinite(x) || !std::isfinite(y)) return -1;
     std::size_t t = cursor < cells_.size() ? cursor : 0;
     auto scan = [&](double min_coordinate) -> std::ptrdiff_t {
         for (std::size_t s = 0; s < cells_.size(); ++s) {
             const Weights b = weights(cells_[s], x, y);
-            if (b.l[b.lowest] >= min_coordinate) return static_cast<std::ptrdiff_t>(cursor = s);
+            if (b.l[b.lowest] >= min_coordinate) {
+                out = b;
+                return static_cast<std::ptrdiff_t>(cursor = s);
+            }
         }
         return -1;
     };
@@ -512,7 +556,10 @@ std::ptrdiff_t TriangulatedMap::locate(double x, double y, std::size_t& cursor) 
         const Cell& c = cells_[t];
         const Weights b = weights(c, x, y);
         const double lowest = b.l[b.lowest];
-        if (lowest >= 0.0) return static_cast<std::ptrdiff_t>(cursor = t);
+        if (lowest >= 0.0) {
+            out = b;
+            return static_cast<std::ptrdiff_t>(cursor = t);
+        }
         const std::int32_t across = c.neighbour[b.lowest];
         if (across >= 0) {
             t = static_cast<std::size_t>(across);
@@ -522,7 +569,10 @@ std::ptrdiff_t TriangulatedMap::locate(double x, double y, std::size_t& cursor) 
         // point on or just outside its edge; a point farther out than any triangle's tolerance
         // reaches has no value; otherwise another triangle (near a hull vertex) may accept it.
         cursor = t;
-        if (lowest >= -kTolerance) return static_cast<std::ptrdiff_t>(t);
+        if (lowest >= -kTolerance) {
+            out = b;
+            return static_cast<std::ptrdiff_t>(t);
+        }
         const double gx = b.lowest == 0 ? -(c.b11 + c.b21) : b.lowest == 1 ? c.b11 : c.b21;
         const double gy = b.lowest == 0 ? -(c.b12 + c.b22) : b.lowest == 1 ? c.b12 : c.b22;
         if (-lowest > tolerance_reach_ * std::hypot(gx, gy)) return -1;  // distance = -l / |grad l|
@@ -532,19 +582,85 @@ std::ptrdiff_t TriangulatedMap::locate(double x, double y, std::size_t& cursor) 
     return exact >= 0 ? exact : scan(-kTolerance);
 }
 
-double TriangulatedMap::operator()(double x, double y, std::size_t& cursor) const {
-    const std::ptrdiff_t t = locate(x, y, cursor);
+std::ptrdiff_t TriangulatedMap::locate(double x, double y, std::size_t& cursor, Weights& out) const {
+    if (cells_.empty() || !std::isfinite(x) || !std::isfinite(y)) return -1;
+    // The walk's first two steps, as the walk takes them: most lookups end here.
+    const std::size_t t0 = cursor < cells_.size() ? cursor : 0;
+    Weights b = weights(cells_[t0], x, y);
+    if (b.l[b.lowest] >= 0.0) {
+        out = b;
+        return static_cast<std::ptrdiff_t>(cursor = t0);
+    }
+    std::int32_t across = cells_[t0].neighbour[b.lowest];
+    if (across >= 0) {
+        b = weights(cells_[static_cast<std::size_t>(across)], x, y);
+        if (b.l[b.lowest] >= 0.0) {
+            out = b;
+            return static_cast<std::ptrdiff_t>(cursor = static_cast<std::size_t>(across));
+        }
+    }
+    // A short walk from the bucket's start; its end is taken only where it is the walk's end
+    // from any cursor: deep inside its triangle, or so far beyond a hull edge that no triangle's
+    // tolerance reaches the point (no value; the cursor stays at the last triangle found, where
+    // the walk would have left it on the hull). Else the walk from the cursor decides.
+    const double fx = (x - grid_x0_) * grid_sx_, fy = (y - grid_y0_) * grid_sy_;
+    const std::int32_t i = fx <= 0 ? 0 : fx >= grid_nx_ - 1 ? grid_nx_ - 1 : static_cast<std::int32_t>(fx);
+    const std::int32_t j = fy <= 0 ? 0 : fy >= grid_ny_ - 1 ? grid_ny_ - 1 : static_cast<std::int32_t>(fy);
+    std::size_t t = static_cast<std::size_t>(
+        bucket_start_[static_cast<std::size_t>(j) * static_cast<std::size_t>(grid_nx_) + static_cast<std::size_t>(i)]);
+    for (int steps = 0; steps < 16; ++steps) {
+        const Cell& c = cells_[t];
+        b = weights(c, x, y);
+        const double lowest = b.l[b.lowest];
+        if (lowest >= 0.0) {
+            if (lowest < c.robust) break;
+            out = b;
+            return static_cast<std::ptrdiff_t>(cursor = t);
+        }
+        across = c.neighbour[b.lowest];
+        if (across < 0) {
+            // Beyond this hull edge by -lowest / |grad l|: twice the tolerance reach is far out.
+            double grad;
+            if (c.sliver < 0) {
+                grad = b.lowest == 0 ? std::hypot(c.b11 + c.b21, c.b12 + c.b22)
+                                     : b.lowest == 1 ? std::hypot(c.b11, c.b12) : std::hypot(c.b21, c.b22);
+            } else {  // l_i = orientation(v_j, v_k, p) / twice_area: |grad| = |v_j v_k| / |twice_area|
+                const Sliver& s = slivers_[static_cast<std::size_t>(c.sliver)];
+                const int j = next(b.lowest), k = prev(b.lowest);
+                grad = std::hypot(s.x[k] - s.x[j], s.y[k] - s.y[j]) / std::fabs(s.twice_area);
+            }
+            if (-lowest > 2.0 * tolerance_reach_ * grad + 1e-9) return -1;
+            break;
+        }
+        t = static_cast<std::size_t>(across);
+    }
+    return walk(x, y, cursor, out);
+}
+
+double TriangulatedMap::value(std::ptrdiff_t t, const Weights& b) const {
     if (t < 0) return std::numeric_limits<double>::quiet_NaN();
     const Cell& c = cells_[static_cast<std::size_t>(t)];
-    const Weights b = weights(c, x, y);
     if (c.sliver < 0) return c.z0 + b.l[1] * c.dz1 + b.l[2] * c.dz2;
     const Sliver& s = slivers_[static_cast<std::size_t>(c.sliver)];
     return b.l[0] * s.z[0] + b.l[1] * s.z[1] + b.l[2] * s.z[2];
 }
 
+double TriangulatedMap::operator()(double x, double y, std::size_t& cursor) const {
+    Weights b;
+    const std::ptrdiff_t t = locate(x, y, cursor, b);
+    return value(t, b);
+}
+
+double TriangulatedMap::walk_lookup(double x, double y, std::size_t& cursor) const {
+    Weights b;
+    const std::ptrdiff_t t = walk(x, y, cursor, b);
+    return value(t, b);
+}
+
 bool TriangulatedMap::contains(double x, double y) const {
     std::size_t cursor = 0;
-    return locate(x, y, cursor) >= 0;
+    Weights b;
+    return locate(x, y, cursor, b) >= 0;
 }
 
 }  // namespace hes

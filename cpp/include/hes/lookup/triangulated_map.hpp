@@ -30,6 +30,9 @@ public:
         std::size_t c = 0;
         return (*this)(x, y, c);
     }
+    // The same lookup by the plain walk from the cursor alone, without the bucket index: the
+    // reference the indexed lookup must equal bit for bit, value and cursor (tests).
+    double walk_lookup(double x, double y, std::size_t& cursor) const;
     // True when operator() gives a value at (x, y).
     bool contains(double x, double y) const;
     std::size_t triangle_count() const { return cells_.size(); }
@@ -44,6 +47,10 @@ private:
         double x0, y0, z0;
         double b11, b12, b21, b22;
         double dz1, dz2;
+        // A point whose smallest computed coordinate here is at least `robust` lies farther inside
+        // this triangle than rounding lets any other triangle accept it, so every walk ends here
+        // (+inf for slivers: never taken on that ground).
+        double robust;
         std::int32_t neighbour[3];
         std::int32_t sliver;  // index in slivers_, or -1
     };
@@ -59,14 +66,26 @@ private:
         int lowest;  // index of the smallest
     };
     Weights weights(const Cell& c, double x, double y) const;
-    // Index of the triangle holding (x, y) (tolerantly when needed), or -1; updates cursor.
-    std::ptrdiff_t locate(double x, double y, std::size_t& cursor) const;
+    // Index of the triangle holding (x, y) (tolerantly when needed), or -1; updates cursor. The
+    // walk from the cursor (walk) decides; locate takes a short cut through the bucket index only
+    // where the walk provably ends in the same triangle.
+    // Both give the weights of (x, y) in the triangle found in `out`.
+    std::ptrdiff_t locate(double x, double y, std::size_t& cursor, Weights& out) const;
+    std::ptrdiff_t walk(double x, double y, std::size_t& cursor, Weights& out) const;
+    double value(std::ptrdiff_t t, const Weights& b) const;
+    void build_buckets(double x_lo, double x_hi, double y_lo, double y_hi);
 
     std::vector<Cell> cells_;
     std::vector<Sliver> slivers_;
     // How far beyond the hull the 1e-6 tolerance of any triangle reaches: a point farther out
     // than this gets NaN without scanning all triangles.
     double tolerance_reach_ = 0;
+    // Bucket index, built once: a uniform grid over the points' bounding box, each bucket naming
+    // the triangle that holds its centre (or the hull triangle nearest it), where a short walk
+    // for a point in that bucket starts.
+    double grid_x0_ = 0, grid_y0_ = 0, grid_sx_ = 0, grid_sy_ = 0;  // origin, buckets per unit
+    std::int32_t grid_nx_ = 0, grid_ny_ = 0;
+    std::vector<std::int32_t> bucket_start_;
 };
 
 }  // namespace hes

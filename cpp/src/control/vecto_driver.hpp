@@ -252,12 +252,8 @@ public:
     // Rolling with the clutch open: the end speed over this step's distance at which the gearbox
     // output power is 0 (the brakes take any surplus above v_max).
     OperatingPoint roll(Powertrain& pt, const StepInput& in, double v_max, double& v1) {
-        const double v0 = in.v0, ds = ds_;
-        auto solve = [&](double v_end, OperatingPoint& op) {
-            const double dt = 2 * ds / std::max(v0 + v_end, 1e-6);
-            pt.set_step_dt(dt);
-            pt.solve_into(op, v0, v_end, dt, *in.grade, 0);
-        };
+        const double v0 = in.v0;
+        auto solve = [&](double v_end, OperatingPoint& op) { solve_over_step(pt, in, v_end, 0, op); };
         // In neutral the surplus goes to the brakes, a deficit to traction_shortfall: roll where both vanish.
         double lo = 0, hi = std::max(v_max, v0) + 5;
         OperatingPoint op;
@@ -286,6 +282,28 @@ private:
         return vn;
     }
 
+    // The point in `gear` that ends this step's fixed distance at v_end (dt = 2 ds / (v0 + v_end)).
+    void solve_over_step(Powertrain& pt, const StepInput& in, double v_end, int gear, OperatingPoint& op) const {
+        const double dt = 2 * ds_ / std::max(in.v0 + v_end, 1e-6);
+        pt.set_step_dt(dt);
+        pt.solve_into(op, in.v0, v_end, dt, *in.grade, gear);
+    }
+
+    // One regula falsi step with the Illinois modification, for a root bracketed by f(lo) < 0 <
+    // f(hi): x (value fx) replaces the bound on its side; when the same side is replaced twice in a
+    // row, the other bound's value is halved, so the bracket closes from both ends.
+    static void illinois_step(double x, double fx, double& lo, double& f_lo, double& hi, double& f_hi, int& side) {
+        if (fx < 0) {
+            lo = x, f_lo = fx;
+            if (side == -1) f_hi *= 0.5;
+            side = -1;
+        } else {
+            hi = x, f_hi = fx;
+            if (side == 1) f_lo *= 0.5;
+            side = 1;
+        }
+    }
+
     double brake_start(std::size_t j, double v) const {
         return c_.distance_m[j] - a_.braking_distance(v, approach(j)) - kBrakeMargin;
     }
@@ -312,9 +330,7 @@ private:
     double full_load_speed(Powertrain& pt, const StepInput& in, int g, double wished, OperatingPoint& out) {
         const double v0 = in.v0, ds = ds_;
         auto excess = [&](double v_end, OperatingPoint& op) {
-            const double dt = 2 * ds / std::max(v0 + v_end, 1e-6);
-            pt.set_step_dt(dt);
-            pt.solve_into(op, v0, v_end, dt, *in.grade, g);
+            solve_over_step(pt, in, v_end, g, op);
             if (op.feasible) return std::min(op.engine_torque - op.full_load, -1e-9);
             return std::max(op.engine_torque - op.full_load, 1e-9);
         };
@@ -360,16 +376,8 @@ private:
         for (int it = 0; it < 30 && hi - lo > 1e-7 && f_lo < -1e-3; ++it) {
             const double x = hi - f_hi * (hi - lo) / (f_hi - f_lo);
             const double fx = excess(x, q);
-            if (fx < 0) {
-                lo = x, f_lo = fx;
-                if (x > best) best = x, out = q;
-                if (side == -1) f_hi *= 0.5;
-                side = -1;
-            } else {
-                hi = x, f_hi = fx;
-                if (side == 1) f_lo *= 0.5;
-                side = 1;
-            }
+            if (fx < 0 && x > best) best = x, out = q;
+            illinois_step(x, fx, lo, f_lo, hi, f_hi, side);
         }
         if (best >= 0) last_full_load_a_ = (best * best - v0 * v0) / (2 * ds);
         return best;
@@ -380,11 +388,8 @@ private:
     // drag point lies outside.
     void coast(Powertrain& pt, const StepInput& in, int gear, double lo, double hi, double& v1, OperatingPoint& op,
                const OperatingPoint* at_lo = nullptr) {
-        const double v0 = in.v0, ds = ds_;
         auto f = [&](double v_end, OperatingPoint& q) {
-            const double dt = 2 * ds / std::max(v0 + v_end, 1e-6);
-            pt.set_step_dt(dt);
-            pt.solve_into(q, v0, v_end, dt, *in.grade, gear);
+            solve_over_step(pt, in, v_end, gear, q);
             return q.fuel_cut ? -q.p[kBrake] - 1e-9 : (q.engine_torque - q.drag) * q.engine_speed;
         };
         OperatingPoint q;
@@ -410,15 +415,7 @@ private:
             x = hi - f_hi * (hi - lo) / (f_hi - f_lo);
             const double fx = f(x, q);
             if (std::abs(fx) < 0.5 || hi - lo < 1e-9) break;  // within 0.5 W, as VECTO's search
-            if (fx < 0) {
-                lo = x, f_lo = fx;
-                if (side == -1) f_hi *= 0.5;
-                side = -1;
-            } else {
-                hi = x, f_hi = fx;
-                if (side == 1) f_lo *= 0.5;
-                side = 1;
-            }
+            illinois_step(x, fx, lo, f_lo, hi, f_hi, side);
         }
         v1 = x, op = q;
     }

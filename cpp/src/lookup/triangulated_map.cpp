@@ -502,7 +502,8 @@ void TriangulatedMap::build_buckets(double x_lo, double x_hi, double y_lo, doubl
     // About four buckets per triangle, at most 256 x 256.
     const double side = std::ceil(std::sqrt(4.0 * static_cast<double>(cells_.size())));
     grid_nx_ = grid_ny_ = static_cast<std::int32_t>(std::min(256.0, std::max(1.0, side)));
-    grid_x0_ = x_lo, grid_y0_ = y_lo;
+    grid_x0_ = x_lo, grid_y0_ = y_lo, grid_x1_ = x_hi, grid_y1_ = y_hi;
+    far_margin_ = 2.0 * tolerance_reach_ + 1e-9 * std::max({std::fabs(x_lo), std::fabs(x_hi), std::fabs(y_lo), std::fabs(y_hi)});
     grid_sx_ = x_hi > x_lo ? grid_nx_ / (x_hi - x_lo) : 0.0;
     grid_sy_ = y_hi > y_lo ? grid_ny_ / (y_hi - y_lo) : 0.0;
     bucket_start_.assign(static_cast<std::size_t>(grid_nx_) * static_cast<std::size_t>(grid_ny_), 0);
@@ -519,7 +520,18 @@ void TriangulatedMap::build_buckets(double x_lo, double x_hi, double y_lo, doubl
         }
 }
 
-TriangulatedMap::Weights TriangulatedMap::weights(const Cell& c, double x, double y) const {
+namespace {
+// Out of line: the walk's common case, a regular triangle, stays small enough to inline.
+[[gnu::noinline]] void sliver_weights(const double (&xs)[3], const double (&ys)[3], double twice_area, double x, double y,
+                                      double (&l)[3]) {
+    for (int i = 0; i < 3; ++i) {
+        const int j = next(i), k = prev(i);
+        l[i] = orientation_dd(xs[j], ys[j], xs[k], ys[k], x, y) / twice_area;
+    }
+}
+}  // namespace
+
+[[gnu::always_inline]] inline TriangulatedMap::Weights TriangulatedMap::weights(const Cell& c, double x, double y) const {
     Weights b;
     if (c.sliver < 0) {
         const double dx = x - c.x0, dy = y - c.y0;
@@ -528,10 +540,7 @@ TriangulatedMap::Weights TriangulatedMap::weights(const Cell& c, double x, doubl
         b.l[0] = 1.0 - b.l[1] - b.l[2];
     } else {
         const Sliver& s = slivers_[static_cast<std::size_t>(c.sliver)];
-        for (int i = 0; i < 3; ++i) {
-            const int j = next(i), k = prev(i);
-            b.l[i] = orientation_dd(s.x[j], s.y[j], s.x[k], s.y[k], x, y) / s.twice_area;
-        }
+        sliver_weights(s.x, s.y, s.twice_area, x, y, b.l);
     }
     b.lowest = b.l[0] <= b.l[1] ? (b.l[0] <= b.l[2] ? 0 : 2) : (b.l[1] <= b.l[2] ? 1 : 2);
     return b;
@@ -584,6 +593,9 @@ std::ptrdiff_t TriangulatedMap::walk(double x, double y, std::size_t& cursor, We
 
 std::ptrdiff_t TriangulatedMap::locate(double x, double y, std::size_t& cursor, Weights& out) const {
     if (cells_.empty() || !std::isfinite(x) || !std::isfinite(y)) return -1;
+    // Beyond the points' bounding box by twice the tolerance reach: beyond the hull as far, no value.
+    if (x < grid_x0_ - far_margin_ || x > grid_x1_ + far_margin_ || y < grid_y0_ - far_margin_ || y > grid_y1_ + far_margin_)
+        return -1;
     // The walk's first two steps, as the walk takes them: most lookups end here.
     const std::size_t t0 = cursor < cells_.size() ? cursor : 0;
     Weights b = weights(cells_[t0], x, y);
@@ -601,8 +613,11 @@ std::ptrdiff_t TriangulatedMap::locate(double x, double y, std::size_t& cursor, 
     }
     // A short walk from the bucket's start; its end is taken only where it is the walk's end
     // from any cursor: deep inside its triangle, or so far beyond a hull edge that no triangle's
-    // tolerance reaches the point (no value; the cursor stays at the last triangle found, where
-    // the walk would have left it on the hull). Else the walk from the cursor decides.
+    // tolerance reaches the point (no value). Else the walk from the cursor decides. After a
+    // point without value the cursor stays at the last triangle found, where the walk would have
+    // moved it to the hull triangle it crossed: the one difference the index makes, and it only
+    // matters to a later point within rounding of an edge (either triangle accepts it; the walk
+    // takes the first it meets, and the two values may differ in the last bit).
     const double fx = (x - grid_x0_) * grid_sx_, fy = (y - grid_y0_) * grid_sy_;
     const std::int32_t i = fx <= 0 ? 0 : fx >= grid_nx_ - 1 ? grid_nx_ - 1 : static_cast<std::int32_t>(fx);
     const std::int32_t j = fy <= 0 ? 0 : fy >= grid_ny_ - 1 ? grid_ny_ - 1 : static_cast<std::int32_t>(fy);
@@ -637,7 +652,7 @@ std::ptrdiff_t TriangulatedMap::locate(double x, double y, std::size_t& cursor, 
     return walk(x, y, cursor, out);
 }
 
-double TriangulatedMap::value(std::ptrdiff_t t, const Weights& b) const {
+inline double TriangulatedMap::value(std::ptrdiff_t t, const Weights& b) const {
     if (t < 0) return std::numeric_limits<double>::quiet_NaN();
     const Cell& c = cells_[static_cast<std::size_t>(t)];
     if (c.sliver < 0) return c.z0 + b.l[1] * c.dz1 + b.l[2] * c.dz2;

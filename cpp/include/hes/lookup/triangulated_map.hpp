@@ -84,6 +84,7 @@ private:
     // the triangle that holds its centre (or the hull triangle nearest it), where a short walk
     // for a point in that bucket starts.
     double grid_x0_ = 0, grid_y0_ = 0, grid_sx_ = 0, grid_sy_ = 0;  // origin, buckets per unit
+    double grid_x1_ = 0, grid_y1_ = 0, far_margin_ = 0;               // far corner; beyond it by the margin: no value
     std::int32_t grid_nx_ = 0, grid_ny_ = 0;
     std::vector<std::int32_t> bucket_start_;
 };

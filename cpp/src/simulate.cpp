@@ -142,7 +142,7 @@ Result simulate(const PreparedVehicle& pv, const Cycle& cycle, bool record_steps
         throw InputError("model.driver", "vecto drives distance-based cycles (.vdri); this cycle is time-based (use trace)");
     res.options.model.driver = DriverModel::Trace;
     if (record_steps) res.steps.resize(static_cast<Eigen::Index>(cycle.steps()), kStepColumnCount);
-    TraceFollower driver(cycle);
+    TraceFollower driver(cycle, pv.options.model.trace_follow == TraceFollow::Distance);
     if (pv.options.model.impose_gears && !cycle.gear.empty()) {
         ImposedGears shift(pv, cycle);
         run_cycle(pv, cycle, shift, driver, record_steps, res);

@@ -21,6 +21,7 @@ enum class ClutchModel { Paper, Vecto };                     // slip at idle wit
 enum class WhtcWeighting { ByPhase, Weights };               // phase factor where named | the weights for every step
 enum class DriverModel { Auto, Trace, Vecto };               // by the cycle | time-based trace | VECTO's distance-based driver
 enum class ShiftStrategyModel { Hes, Vecto };                // the HES shift rules | VECTO's polygons with traction interruption
+enum class TraceFollow { Time, Distance };                   // a time trace's speed at each time | at the position reached
 #define HES_CHOICE_NAMES(X)                                                                                   \
     X(RollingResistanceModel, {"paper", RollingResistanceModel::Paper}, {"vecto_axles", RollingResistanceModel::VectoAxles}) \
     X(AirDragModel, {"paper", AirDragModel::Paper}, {"vecto", AirDragModel::Vecto})                          \
@@ -31,7 +32,8 @@ enum class ShiftStrategyModel { Hes, Vecto };                // the HES shift ru
     X(ClutchModel, {"paper", ClutchModel::Paper}, {"vecto", ClutchModel::Vecto})                             \
     X(WhtcWeighting, {"by_phase", WhtcWeighting::ByPhase}, {"weights", WhtcWeighting::Weights})              \
     X(DriverModel, {"auto", DriverModel::Auto}, {"trace", DriverModel::Trace}, {"vecto", DriverModel::Vecto}) \
-    X(ShiftStrategyModel, {"hes", ShiftStrategyModel::Hes}, {"vecto", ShiftStrategyModel::Vecto})
+    X(ShiftStrategyModel, {"hes", ShiftStrategyModel::Hes}, {"vecto", ShiftStrategyModel::Vecto}) \
+    X(TraceFollow, {"time", TraceFollow::Time}, {"distance", TraceFollow::Distance})
 
 // Model options: member (= key), type, the paper's HES value (default), the VECTO 3.0.1 preset's
 // value (vecto-model-notes; docs/model.md lists what each changes). Every run records its choices.
@@ -48,7 +50,8 @@ enum class ShiftStrategyModel { Hes, Vecto };                // the HES shift ru
     X(impose_gears, bool, true, true)                 /* use the cycle's gear column when it has one */  \
     X(shift_strategy, ShiftStrategyModel, ShiftStrategyModel::Hes, ShiftStrategyModel::Hes) /* preset kept: docs/vecto.md */ \
     X(gearbox_inertia_kgm2, double, 0.0, 0.0)         /* at the gearbox input; VECTO declaration: 0 */ \
-    X(driver, DriverModel, DriverModel::Auto, DriverModel::Auto) /* auto: trace on time cycles, vecto on distance cycles; a result records the one used */
+    X(driver, DriverModel, DriverModel::Auto, DriverModel::Auto) /* auto: trace on time cycles, vecto on distance cycles; a result records the one used */ \
+    X(trace_follow, TraceFollow, TraceFollow::Time, TraceFollow::Time) /* distance: for traces of distance-based runs (docs/vecto.md) */
 
 struct ModelOptions {
 #define HES_OPTION_MEMBER(name, type, paper, vecto) type name = paper;

@@ -20,6 +20,8 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
+#include <vector>
 
 #include "../powertrain/step.hpp"
 #include "step_input.hpp"
@@ -91,9 +93,57 @@ inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, 
 // highest end speed in it; failing that, the highest end speed any gear reaches, or rest.
 class TraceFollower {
 public:
-    explicit TraceFollower(const Cycle& c) : c_(c) {}
+    explicit TraceFollower(const Cycle& c, bool by_distance = false) : c_(c), by_distance_(by_distance) {
+        if (!by_distance_) return;
+        const std::size_t n = c_.samples();
+        x_trace_.assign(n, 0.0);
+        next_rest_.assign(n, n);
+        for (std::size_t k = 0; k + 1 < n; ++k)
+            x_trace_[k + 1] = x_trace_[k] + 0.5 * (c_.speed_mps[k] + c_.speed_mps[k + 1]) * (c_.time_s[k + 1] - c_.time_s[k]);
+        for (std::size_t k = n; k-- > 0;) next_rest_[k] = c_.speed_mps[k] <= 0 ? k : (k + 1 < n ? next_rest_[k + 1] : n);
+    }
 
-    double target(const StepInput& in) const { return c_.speed_mps[in.k + 1]; }
+    // The wished end speed of step k: the trace's at the step's end. Following by distance (a
+    // trace recorded on a road, as VECTO's distance-based runs): where the vehicle has fallen
+    // behind, the trace's speed dt after the time it was where the vehicle is, and 0 if the trace
+    // came to rest within that dt; once the vehicle is at rest where the trace rested, the two are
+    // back in step (it drives off when the trace does).
+    double target(const StepInput& in) {
+        if (!by_distance_) return c_.speed_mps[in.k + 1];
+        if (in.k > 0) x_ += 0.5 * (v_prev_ + in.v0) * (c_.time_s[in.k] - c_.time_s[in.k - 1]);
+        v_prev_ = in.v0;
+        const std::size_t k = in.k;
+        double tau = trace_time(k);
+        if (tau < in.t0 && in.v0 <= 0 && rests_within(tau, in.t0 + in.dt)) {
+            offset_ = x_trace_[k] - x_;  // stopped where the trace stopped (a little short of it)
+            tau = in.t0;
+        }
+        tau_ = tau;
+        if (tau >= in.t0) return target_ = c_.speed_mps[k + 1];
+        if (rests_within(tau, tau + in.dt)) return target_ = 0.0;
+        return target_ = speed_at(tau + in.dt);
+    }
+
+    // The end speed the driver wishes for step k, for a shift strategy's decision. A trace step
+    // that the vehicle rolls through with the clutch open (in neutral it needs neither traction
+    // nor brakes: the trace's own traction interruption, as recorded from a vehicle that shifted
+    // there) tells nothing about what the driver wanted: the wish is then the trace's acceleration
+    // of the nearest step around it that is not such a roll, from the vehicle's own speed.
+    // Elsewhere the wish is the trace itself.
+    double wished_speed(Powertrain& pt, const StepInput& in, double v1) const {
+        // The trace's stretch this step follows: [t0, t0 + dt], or by distance [tau, tau + dt].
+        const double ta = by_distance_ ? tau_ : in.t0;
+        const double va = by_distance_ ? speed_at(ta) : c_.speed_mps[in.k];
+        const double vb = by_distance_ ? target_ : c_.speed_mps[in.k + 1];
+        if (!rolls(pt, in, va, vb, in.dt)) return v1;
+        // The nearest trace steps before and after that are not rolls; the larger acceleration.
+        const std::size_t n = c_.steps();
+        std::size_t i = by_distance_ ? step_at(ta) : in.k, j = i;
+        while (i > 0 && step_rolls(pt, in, i)) --i;
+        while (j + 1 < n && step_rolls(pt, in, j)) ++j;
+        const double a = std::max(step_acceleration(i), step_acceleration(j));
+        return std::max(0.0, in.v0 + a * in.dt);
+    }
 
     template <class Shift>
     OperatingPoint reduce_speed(Powertrain& pt, Shift& shift, const StepInput& in, int preferred_gear, double& v1) {
@@ -118,7 +168,75 @@ public:
     }
 
 private:
+    // The trace time the vehicle's position belongs to: the step's start time when the vehicle is
+    // on the trace or ahead (within a micrometre), else the time the trace was where the vehicle is.
+    double trace_time(std::size_t k) {
+        const double t0 = c_.time_s[k], x = x_ + offset_;
+        if (x >= x_trace_[k] - 1e-6) return t0;
+        const std::size_t n = c_.samples();
+        while (cursor_ + 1 < n && x_trace_[cursor_ + 1] <= x) ++cursor_;
+        const std::size_t i = cursor_;
+        if (i + 1 >= n) return t0;
+        const double dx = x - x_trace_[i];
+        // Within the trace's step (constant acceleration): the time at which it covered dx.
+        const double h = c_.time_s[i + 1] - c_.time_s[i], v0 = c_.speed_mps[i], a = (c_.speed_mps[i + 1] - v0) / h;
+        double s;
+        if (std::abs(a) * h < 1e-9 * std::max(1.0, v0)) s = v0 > 0 ? dx / v0 : 0.0;
+        else s = 2 * dx / (v0 + std::sqrt(std::max(0.0, v0 * v0 + 2 * a * dx)));
+        return std::min(t0, c_.time_s[i] + std::clamp(s, 0.0, h));
+    }
+    // Whether the trace is at rest at some sample in (t_from, t_to].
+    bool rests_within(double t_from, double t_to) const {
+        const std::size_t n = c_.samples();
+        std::size_t j = std::min(cursor_, n - 1);
+        while (j > 0 && c_.time_s[j] > t_from) --j;
+        while (j < n && c_.time_s[j] <= t_from) ++j;
+        if (j >= n) return false;
+        const std::size_t r = next_rest_[j];
+        return r < n && c_.time_s[r] <= t_to;
+    }
+    // The trace's speed at time t, linear within its steps.
+    double speed_at(double t) const {
+        const std::size_t n = c_.samples();
+        std::size_t j = std::min(cursor_, n - 1);
+        while (j > 0 && c_.time_s[j] > t) --j;
+        while (j + 1 < n && c_.time_s[j + 1] <= t) ++j;
+        if (j + 1 >= n) return c_.speed_mps[n - 1];
+        const double f = (t - c_.time_s[j]) / (c_.time_s[j + 1] - c_.time_s[j]);
+        return c_.speed_mps[j] + f * (c_.speed_mps[j + 1] - c_.speed_mps[j]);
+    }
+
+    // Whether the trace from va to vb over dt is a roll: in neutral the wheels need neither
+    // traction nor brakes beyond kRollToleranceMps2 times mass and mean speed.
+    static bool rolls(Powertrain& pt, const StepInput& in, double va, double vb, double dt) {
+        if (!(vb < va) || vb <= 0 || dt <= 0) return false;
+        OperatingPoint q;
+        pt.solve_into(q, va, vb, dt, *in.grade, 0);
+        const double tol = kRollToleranceMps2 * pt.prepared().road.mass_kg * 0.5 * (va + vb);
+        return std::abs(q.p[kBrake]) + std::abs(q.p[kTractionShortfall]) <= tol;
+    }
+    bool step_rolls(Powertrain& pt, const StepInput& in, std::size_t j) const {
+        return rolls(pt, in, c_.speed_mps[j], c_.speed_mps[j + 1], c_.time_s[j + 1] - c_.time_s[j]);
+    }
+    double step_acceleration(std::size_t j) const {
+        return (c_.speed_mps[j + 1] - c_.speed_mps[j]) / (c_.time_s[j + 1] - c_.time_s[j]);
+    }
+    // The trace step containing time t.
+    std::size_t step_at(double t) const {
+        const std::size_t n = c_.steps();
+        std::size_t j = std::min(cursor_, n - 1);
+        while (j > 0 && c_.time_s[j] > t) --j;
+        while (j + 1 < n && c_.time_s[j + 1] <= t) ++j;
+        return j;
+    }
+    static constexpr double kRollToleranceMps2 = 0.005;
+
     const Cycle& c_;
+    bool by_distance_ = false;
+    std::vector<double> x_trace_;  // the trace's distance at each sample
+    std::vector<std::size_t> next_rest_;  // the first sample at or after each where the trace is at rest
+    double x_ = 0, offset_ = 0, v_prev_ = 0, tau_ = 0, target_ = 0;
+    std::size_t cursor_ = 0;
 };
 
 }  // namespace hes

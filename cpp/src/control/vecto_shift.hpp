@@ -15,6 +15,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
+#include <utility>
 
 #include "driver.hpp"
 #include "step_input.hpp"
@@ -105,7 +107,17 @@ private:
         // that point, so a climb shifts down as the speed falls.
         bool reduced = false;
         if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op);
-        const int g = choose(s, in, v1, op);
+        int g;
+        const double v_wish = wished_speed(driver, s, in, v1);
+        if (v_wish != v1) {
+            double v_dec = v_wish;
+            OperatingPoint dec;
+            s.solve_into(dec, v0, v_dec, dt, *in.grade, gear_);
+            if (!dec.feasible) reduce_speed_in_gear(s, in, gear_, v_dec, dec);
+            g = choose(s, in, v_dec, dec);
+        } else {
+            g = choose(s, in, v1, op);
+        }
         bool shifted = false;
         if (g != gear_) {
             if (ti_ <= 0) {  // no interruption: shift at once
@@ -155,6 +167,20 @@ public:
     }
 
 private:
+    // The driver's wished end speed for the decision, where it offers one (the trace follower);
+    // else the step's own end speed.
+    template <class D, class = void>
+    struct offers_wish : std::false_type {};
+    template <class D>
+    struct offers_wish<D, std::void_t<decltype(std::declval<const D&>().wished_speed(std::declval<Powertrain&>(),
+                                                                                      std::declval<const StepInput&>(), 0.0))>>
+        : std::true_type {};
+    template <class Driver>
+    static double wished_speed(const Driver& d, Powertrain& s, const StepInput& in, double v1) {
+        if constexpr (offers_wish<Driver>::value) return d.wished_speed(s, in, v1);
+        else return v1;
+    }
+
     int gears() const { return static_cast<int>(poly_.size()); }
     static double input_torque(const OperatingPoint& q) { return q.clutch_torque; }
     double norm(double w) const { return (w - e_.idle_speed) / (e_.rated_speed - e_.idle_speed); }

@@ -22,11 +22,14 @@ from .importer import load_job
 
 # name -> (model preset, model options): (1) the paper's HES; (2) VECTO-compatible options with
 # our own shifting, with the HES shift rules or VECTO's shift strategy (polygons and traction
-# interruption); (3) the same with VECTO's gear sequence imposed.
+# interruption); (3) the same with VECTO's gear sequence imposed. Configuration 2 follows VECTO's
+# trace by distance (trace_follow=distance): the .vmod is the speed of a distance-based run over
+# its road, so where our own shifts leave us behind we drive the speed VECTO drove where we are,
+# as VECTO's driver would have with those shifts, instead of losing that distance for good.
 CONFIGURATIONS = {
     "hes_paper": ("paper", {"impose_gears": False}),
-    "vecto_own_shifts": ("vecto", {"impose_gears": False}),
-    "vecto_vecto_shifts": ("vecto", {"impose_gears": False, "shift_strategy": "vecto"}),
+    "vecto_own_shifts": ("vecto", {"impose_gears": False, "trace_follow": "distance"}),
+    "vecto_vecto_shifts": ("vecto", {"impose_gears": False, "shift_strategy": "vecto", "trace_follow": "distance"}),
     "vecto_gears": ("vecto", {"impose_gears": True}),
 }
 # `hes vecto compare --shift-strategy`: which shift strategy configuration 2 runs with.

@@ -141,6 +141,37 @@ def cycle_from_vmod(vmod, source=None) -> dict:
             "road_distance_m": road, "road_altitude_m": altitude, "vmod_lines": lines}
 
 
+# Following by distance, a vehicle that is behind when the trace comes to rest still has road
+# to cover; a trace step at rest longer than this is cut into pieces of at most this length, so
+# the vehicle can complete its approach and then stand (in one 59 s step it would roll on at a
+# crawl, the step's mean speed times its length: tens of metres).
+REST_STEP_S = 0.5
+
+
+def split_rest_steps(cycle: dict, longest_s: float = REST_STEP_S) -> dict:
+    """cycle_from_vmod's cycle with every step at rest (speed 0 at both ends) longer than
+    longest_s cut into equal pieces of at most longest_s: the same trace, grade, gear and road."""
+    t, v = np.asarray(cycle["time_s"], float), np.asarray(cycle["speed_kmh"], float)
+    dt = np.diff(t)
+    pieces = np.where((v[:-1] <= 0) & (v[1:] <= 0) & (dt > longest_s), np.ceil(dt / longest_s - 1e-9), 1).astype(int)
+    if np.all(pieces == 1):
+        return cycle
+    step = np.repeat(np.arange(len(dt)), pieces)                  # the original step of each new step
+    first = np.concatenate([[0], np.cumsum(pieces)[:-1]])
+    frac = (np.arange(len(step)) - first[step] + 1) / pieces[step]  # end of each piece within its step
+    out = dict(cycle)
+    out["time_s"] = np.concatenate([[t[0]], t[step] + frac * dt[step]])
+    out["speed_kmh"] = np.concatenate([[v[0]], np.where(frac >= 1, v[step + 1], 0.0)])
+    for key in ("road_distance_m", "road_altitude_m"):
+        out[key] = np.concatenate([[cycle[key][0]], np.asarray(cycle[key], float)[step + 1]])
+    for key in ("grade_percent", "gear"):
+        values = np.asarray(cycle[key], float)
+        out[key] = np.append(values[step], values[-1])
+    if "vmod_lines" in cycle:
+        out["vmod_lines"] = np.asarray(cycle["vmod_lines"])[step]
+    return out
+
+
 def gear_agreement_percent(steps, cycle: dict) -> float:
     """Share of the time (step durations) our gear equals VECTO's .vmod gear in the same step
     (gear 0, neutral or at rest, counts like any gear)."""
@@ -485,12 +516,13 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
             model, options = CONFIGURATIONS[c]
             if model == "vecto":
                 options = {**options, **version_options}
+            run_cycle = split_rest_steps(cycle) if options.get("trace_follow") == "distance" else cycle
             try:
-                road_run = simulate_on_road(vehicle, cycle, whtc_weights_outside_phases=run.whtc_weights, model=model, model_options=options)
+                road_run = simulate_on_road(vehicle, run_cycle, whtc_weights_outside_phases=run.whtc_weights, model=model, model_options=options)
             except _core.InputError as e:  # the cycle built from the .vmod: name the .vmod and its row
                 if not e.field.startswith("cycle"):
                     raise
-                files.fail(_vmod_row(e.reason, cycle, vmod_path), f"{e.reason} (checked as HES {e.field})")
+                files.fail(_vmod_row(e.reason, run_cycle, vmod_path), f"{e.reason} (checked as HES {e.field})")
             sim = road_run.result
             energy = sim.summary["energy_kwh"]
             result.co2_g[c] = sim.summary["co2_g"]
@@ -512,7 +544,7 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
                 key = f"{column.split(' [')[0]} (vmod) [kWh]"
                 if key in result.vecto_energy_kwh:
                     result.energy_kwh[c][key] = energy[term]
-            result.gear_agreement_percent[c] = gear_agreement_percent(steps, cycle)
+            result.gear_agreement_percent[c] = gear_agreement_percent(steps, run_cycle)
             result.steps[c] = steps
         compared.append(result)
     return Comparison(job_path.name, "2.2" if version_22 else "3.0.1", compared, excluded)

@@ -75,14 +75,8 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         distance_m += step_distance;
         const int phase = cycle.phase[k];
         const double cf = phase >= 0 ? phase_factor[phase] : default_factor;
-        const double fuel_map_rate = powertrain.fuel_rate(op);
-        const double fuel_rate = fuel_map_rate * cf;
-        const double co2_rate = (co2_from_map ? fuel_map_rate : fuel_rate) * co2_per_fuel;
-        const bool in_neutral = op.gear == 0 && v + v1 > 0;
-        if (in_neutral && history.neutral_elapsed_s == 0) history.power_before_neutral = history.power;
-        history.neutral_elapsed_s = in_neutral ? history.neutral_elapsed_s + dt : 0.0;
-        history.speed = op.engine_speed;
-        history.power = op.p_engine;
+        const auto [fuel_map_rate, fuel_rate, co2_rate] =
+            close_step(powertrain.fuel_rate(op), cf, co2_from_map, co2_per_fuel, op, v + v1 > 0, dt, history);
         const double deficit = target - v1;
         // Into the step's phase only; the whole-cycle summary is the sum of the phases (below).
         accumulate(phase >= 0 ? res.phases[phase] : res.total, op, dt, step_distance, deficit, fuel_map_rate * dt,

@@ -96,14 +96,8 @@ void run_distance_cycle(const PreparedVehicle& pv, const DistanceCycle& cycle, c
             }
         }
         const double step_distance = (v + v1) > 0 ? plan.ds : 0.0;
-        const double fuel_map_rate = powertrain.fuel_rate(op);
-        const double fuel_rate = fuel_map_rate * cf;
-        const double co2_rate = (co2_from_map ? fuel_map_rate : fuel_rate) * co2_per_fuel;
-        const bool in_neutral = op.gear == 0 && v + v1 > 0;
-        if (in_neutral && history.neutral_elapsed_s == 0) history.power_before_neutral = history.power;
-        history.neutral_elapsed_s = in_neutral ? history.neutral_elapsed_s + dt : 0.0;
-        history.speed = op.engine_speed;
-        history.power = op.p_engine;
+        const auto [fuel_map_rate, fuel_rate, co2_rate] =
+            close_step(powertrain.fuel_rate(op), cf, co2_from_map, co2_per_fuel, op, v + v1 > 0, dt, history);
         // Only a full-load step is "reduced": below the wished speed because the engine could not.
         const double deficit = plan.action == DriverAction::Halt ? 0.0 : std::max(0.0, std::min(plan.v1, plan.target) - v1);
         accumulate(res.total, op, dt, step_distance, deficit, fuel_map_rate * dt, fuel_rate * dt, co2_rate * dt, shifted);

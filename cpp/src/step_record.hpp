@@ -35,6 +35,28 @@ inline double whtc_factor(const Engine& e, const Options& o, std::string phase) 
     return o.whtc_weight_urban * e.whtc_urban + o.whtc_weight_rural * e.whtc_rural + o.whtc_weight_motorway * e.whtc_motorway;
 }
 
+// A step's fuel and CO2 rates (kg/s): the map's rate, with the WHTC correction, and CO2 counted
+// from the fuel before (VECTO 3.0.1) or after that correction.
+struct StepRates {
+    double fuel_map = 0, fuel = 0, co2 = 0;
+};
+
+// The step's rates, and the engine's history moved past the step: the time in a traction
+// interruption (and the power just before it), the engine speed and power.
+inline StepRates close_step(double fuel_map_rate, double whtc, bool co2_from_map, double co2_per_fuel, const OperatingPoint& op,
+                            bool moving, double dt, EngineHistory& history) {
+    StepRates r;
+    r.fuel_map = fuel_map_rate;
+    r.fuel = fuel_map_rate * whtc;
+    r.co2 = (co2_from_map ? fuel_map_rate : r.fuel) * co2_per_fuel;
+    const bool in_neutral = op.gear == 0 && moving;
+    if (in_neutral && history.neutral_elapsed_s == 0) history.power_before_neutral = history.power;
+    history.neutral_elapsed_s = in_neutral ? history.neutral_elapsed_s + dt : 0.0;
+    history.speed = op.engine_speed;
+    history.power = op.p_engine;
+    return r;
+}
+
 inline void merge_field(int& into, int v, std::true_type /*sum*/) { into += v; }
 inline void merge_field(double& into, double v, std::true_type /*sum*/) { into += v; }
 inline void merge_field(double& into, double v, std::false_type /*max*/) { into = std::max(into, v); }

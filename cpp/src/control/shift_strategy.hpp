@@ -9,7 +9,9 @@
 //   int full_load_exceeded_steps() const;
 #pragma once
 
+#include <cstring>
 #include <string>
+#include <utility>
 
 #include "hes/error.hpp"
 #include "../powertrain/step.hpp"
@@ -21,7 +23,7 @@ namespace hes {
 // gear (then the driver's speed reduction) when the engine cannot deliver.
 class HesShiftRules {
 public:
-    explicit HesShiftRules(const PreparedVehicle& p) : v_(*p.vehicle), gb_(p.vehicle->gearbox) {}
+    explicit HesShiftRules(const PreparedVehicle& p) : v_(*p.vehicle), gb_(p.vehicle->gearbox), end_of_step_(p.engine.end_of_step) {}
 
     void at_rest() { gear_ = 0; }
     int full_load_exceeded_steps() const { return 0; }
@@ -37,10 +39,14 @@ public:
         }
         s.solve_into(op, v0, v1, dt, grade, gear_);
         int chosen = decide(s, op, v0, v1, dt, grade, t0 - last_shift_s_);
-        if (chosen != gear_) s.solve_into(op, v0, v1, dt, grade, chosen);
+        if (chosen != gear_) {
+            // The rule that chose the gear has usually solved it at this step already.
+            if (candidate_.gear == chosen) std::swap(op, candidate_);
+            else s.solve_into(op, v0, v1, dt, grade, chosen);
+        }
         if (!op.feasible) {
             // Retry: another gear where engine speed allows, else the highest reachable speed.
-            chosen = feasible_gear(s, v0, v1, dt, grade, chosen, op);
+            chosen = other_feasible_gear(s, v0, v1, dt, grade, chosen, op);
             if (chosen == 0) {
                 op = driver.reduce_speed(s, *this, in, gear_, v1);
                 chosen = op.gear;
@@ -60,7 +66,11 @@ public:
     // The nearest gear (current first, then lower, then higher) where the engine can deliver.
     int feasible_gear(Powertrain& s, double v0, double v1, double dt, const Slope& grade, int preferred, OperatingPoint& out) {
         s.solve_into(out, v0, v1, dt, grade, preferred);
-        if (out.feasible) return preferred;
+        return out.feasible ? preferred : other_feasible_gear(s, v0, v1, dt, grade, preferred, out);
+    }
+
+    // feasible_gear() when `out` already holds the infeasible point of `preferred` at this step.
+    int other_feasible_gear(Powertrain& s, double v0, double v1, double dt, const Slope& grade, int preferred, OperatingPoint& out) {
         for (int h = preferred - 1; h >= 1; --h) {
             s.solve_into(out, v0, v1, dt, grade, h);
             if (out.feasible) return h;
@@ -80,13 +90,22 @@ private:
     // downshift threshold with the start torque reserve (after VECTO's start-gear rule).
     int launch_gear(Powertrain& s, const Slope& grade) {
         if (gb_.start_gear > 0) return gb_.start_gear;
+        // The reference launch depends on the grade alone (and, with the VECTO step scheme, on
+        // the engine speed before it): the same inputs as last time give the same gear.
+        const LaunchKey key{grade.sin, grade.cos, end_of_step_ ? s.history_speed() : 0.0};
+        if (launch_cached_ && std::memcmp(&key, &launch_key_, sizeof key) == 0) return launch_gear_;
+        int chosen = 1;
         for (int g = gears(); g > 1; --g) {
-            const OperatingPoint q = s.solve(1.7, 2.3, 1.0, grade, g);
+            s.solve_into(scratch_, 1.7, 2.3, 1.0, grade, g);
+            const OperatingPoint& q = scratch_;
             if (q.clutch == kClutchEngaged && q.feasible && q.engine_torque <= (1 - gb_.start_torque_reserve) * q.full_load &&
-                q.gearbox_input_speed >= gb_.shift[g - 1].downshift_threshold * v_.engine.rated_speed)
-                return g;
+                q.gearbox_input_speed >= gb_.shift[g - 1].downshift_threshold * v_.engine.rated_speed) {
+                chosen = g;
+                break;
+            }
         }
-        return 1;
+        launch_cached_ = true, launch_key_ = key, launch_gear_ = chosen;
+        return chosen;
     }
 
     // First gear when the cycle begins in motion: the highest gear that runs the engine above its
@@ -104,13 +123,18 @@ private:
     }
 
     // Gear for this step given the point in the current gear; may return `current` unchanged.
+    // Every gear it solves at this step's speeds goes to candidate_ (the last one solved is
+    // the gear returned, when that gear was solved), so step() need not solve it again.
     int decide(Powertrain& s, const OperatingPoint& now, double v0, double v1, double dt, const Slope& grade, double since_shift) {
+        candidate_.gear = -1;
         const int g = now.gear;
         if (g < 1) return g;  // the point came to rest (a speed of ~1e-310 m/s); no gear's rule applies (fuzz finding)
         const Engine& e = v_.engine;
         if (now.gearbox_input_speed > e.max_speed) {  // emergency upshift, no delay
-            for (int h = g + 1; h <= gears(); ++h)
-                if (s.solve(v0, v1, dt, grade, h).gearbox_input_speed <= e.max_speed) return h;
+            for (int h = g + 1; h <= gears(); ++h) {
+                s.solve_into(candidate_, v0, v1, dt, grade, h);
+                if (candidate_.gearbox_input_speed <= e.max_speed) return h;
+            }
             return gears();
         }
         if (now.clutch == kClutchSlipping && g > 1 && v0 > 0) {
@@ -119,8 +143,10 @@ private:
             // itself is a normal drive-off.
             const int lg = launch_gear(s, grade);
             if (g > lg) {
-                for (int h = g - 1; h > lg; --h)
-                    if (s.solve(v0, v1, dt, grade, h).gearbox_input_speed >= e.idle_speed) return h;
+                for (int h = g - 1; h > lg; --h) {
+                    s.solve_into(candidate_, v0, v1, dt, grade, h);
+                    if (candidate_.gearbox_input_speed >= e.idle_speed) return h;
+                }
                 return lg;
             }
         }
@@ -128,8 +154,8 @@ private:
         if (since_shift < rule.shift_delay_s - 1e-9 || now.clutch != kClutchEngaged) return g;
         const double n_norm = now.gearbox_input_speed / e.rated_speed;
         if (g > 1 && n_norm < rule.downshift_threshold) {
-            const OperatingPoint q = s.solve(v0, v1, dt, grade, g - 1);
-            if (q.gearbox_input_speed <= e.max_speed) return g - 1;
+            s.solve_into(candidate_, v0, v1, dt, grade, g - 1);
+            if (candidate_.gearbox_input_speed <= e.max_speed) return g - 1;
             return g;
         }
         if (g < gears() && n_norm > rule.upshift_threshold) {
@@ -141,16 +167,27 @@ private:
     }
 
     bool upshift_ok(Powertrain& s, double v0, double v1, double dt, const Slope& grade, int g, double reserve) {
-        const OperatingPoint q = s.solve(v0, v1, dt, grade, g);
+        s.solve_into(candidate_, v0, v1, dt, grade, g);
+        const OperatingPoint& q = candidate_;
         if (q.clutch != kClutchEngaged || !q.feasible) return false;
         if (q.gearbox_input_speed / v_.engine.rated_speed < gb_.shift[g - 1].downshift_threshold) return false;
         return q.engine_torque <= 0 || q.engine_torque / q.full_load + reserve < 1.0;
     }
 
+    struct LaunchKey {
+        double sin, cos, engine_speed;
+    };
+
     const Vehicle& v_;
     const Gearbox& gb_;
+    bool end_of_step_;
     int gear_ = 0;  // 0: no gear engaged (at rest)
     double last_shift_s_ = 0;
+    OperatingPoint candidate_;  // the last gear decide() solved at this step's speeds
+    OperatingPoint scratch_;    // the reference launch's points
+    bool launch_cached_ = false;
+    LaunchKey launch_key_{};
+    int launch_gear_ = 1;
 };
 
 // The cycle's gear sequence replaces the shift strategy, and the speed trace is kept (steps the

@@ -42,6 +42,9 @@ public:
 
     OperatingPoint standstill() { return hes::standstill(p_.engine, st_); }
 
+    // The engine speed at the end of the previous step (what the VECTO step scheme's inertia uses).
+    double history_speed() const { return st_.history.speed; }
+
     double fuel_rate(const OperatingPoint& op) { return fuel_map_rate(p_.engine, op, st_); }
 
     // gear 0 while moving: neutral (an imposed gear sequence's traction interruption).

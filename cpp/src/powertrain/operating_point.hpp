@@ -42,9 +42,12 @@ struct EngineHistory {
     double power_before_neutral = 0;  // W of the last step before it
 };
 
-// A driveline stage's lookup cursors: its row maps and its triangulated inverse.
+// A driveline stage's lookup cursors: its row maps (backward and forward: the two maps have
+// different torque columns, so one cursor would make each lookup miss the other's hint) and
+// its triangulated inverse.
 struct StageCursor {
     RowMapCursor row;
+    RowMapCursor row_forward;
     std::size_t tri = 0;
 };
 

@@ -23,7 +23,7 @@ inline double stage_input(const Stage& s, double w_in, double t_out, StageCursor
 // lookup, which VECTO only defines backwards).
 inline double stage_output(const Stage& s, double w_in, double t_in, StageCursor& c) {
     const GearStage& g = *s.gear;
-    double t_out = g.output_torque(w_in, t_in, c.row);
+    double t_out = g.output_torque(w_in, t_in, c.row_forward);
     if (s.loss != StageLoss::Triangulated) return t_out;
     double x0 = t_out, f0 = stage_input(s, w_in, x0, c) - t_in;
     double x1 = x0 - f0 * g.ratio(), f1 = stage_input(s, w_in, x1, c) - t_in;

@@ -53,6 +53,8 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
 
     Slope grade(cycle.grade[0]);
     std::uint64_t grade_bits = bits(cycle.grade[0]);
+    // The step's point: every path below writes all of it (standstill, or a solve in a gear).
+    OperatingPoint op;
     for (std::size_t k = 0; k < n; ++k) {
         const double t0 = cycle.time_s[k], dt = cycle.time_s[k + 1] - t0;
         if (bits(cycle.grade[k]) != grade_bits) {  // the trigonometry only when the grade changes
@@ -62,7 +64,6 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         const StepInput in{k, t0, v, dt, &grade};
         const double target = driver.target(in);
         double v1 = target;
-        OperatingPoint op;
         bool shifted = false;
         powertrain.begin_step(dt, history);
         if (v <= 0 && v1 <= 0) {

@@ -68,8 +68,11 @@ public:
         Cursors& cur = st_.cursors;
 
         const RoadForces forces = road_forces(p_.road, k, grade, cur.crosswind);
-        op = OperatingPoint{};
+        // In a gear every field of the point is written below; only neutral leaves some at zero.
+        if (gear == 0) op = OperatingPoint{};
         op.gear = gear;
+        op.p[kTractionShortfall] = 0;
+        op.fuel_cut = false;
         book_road_loads(forces, k.v_drive, op);
         const WheelDemand wheel = wheel_demand(p_.road, k, forces, op);
         op.p[kAuxiliaries] = p_.engine.aux_power_w;

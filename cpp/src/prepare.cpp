@@ -211,6 +211,7 @@ std::shared_ptr<const PreparedVehicle> prepare(const Vehicle& vehicle, const Opt
     ep.inertia_kgm2 = o.engine_inertia == EngineInertiaModel::Vecto ? 1.3 + 0.41 + 0.27 * e.displacement_m3 * 1e3 : e.inertia_kgm2;
     ep.end_of_step = o.step == StepScheme::VectoEndOfStep;
     ep.aux_power_w = v->aux_power_w;
+    ep.limits_share_axis = e.full_load_torque.same_axis(e.drag_torque);
     if (o.fuel_map == MapLookup::VectoTriangulated) {
         // VECTO triangulates (torque [Nm], speed [rpm]) raw: the units shape the triangles.
         const RowMap& m = e.fuel_map;

@@ -70,4 +70,32 @@ TEST(HotPath, SolveIntoWritesEveryFieldOfThePoint) {
     }
 }
 
+// Full-load and drag torque from one bracket search where the curves share their speed points:
+// the same bits as the two curves' own lookups, inside, at and beyond the ends, in any order.
+TEST(HotPath, CurvePairOnASharedAxisGivesEachCurvesOwnBits) {
+    const hes::Vehicle v = hes::load_vehicle_json(hes::default_vehicle_json());
+    const hes::Curve1D& fl = v.engine.full_load_torque;
+    const hes::Curve1D& drag = v.engine.drag_torque;
+    ASSERT_TRUE(fl.same_axis(drag));
+    EXPECT_TRUE(hes::prepare(v, {})->engine.limits_share_axis);
+    const hes::Curve1D other({0.0, 100.0}, {1.0, 2.0}, "x");
+    EXPECT_FALSE(fl.same_axis(other));
+    std::size_t pair_cursor = 0, a_cursor = 0, b_cursor = 0;
+    const double lo = fl.x().front() - 5, hi = fl.x().back() + 5;
+    for (int i = 0; i <= 2000; ++i) {
+        // Sweeps up, then jumps about (the cursor's hint wrong by many brackets).
+        const double w = i <= 1000 ? lo + (hi - lo) * i / 1000.0 : lo + (hi - lo) * std::fmod(i * 0.6180339887, 1.0);
+        double y = 0, y_other = 0;
+        fl.pair_at(drag, w, pair_cursor, y, y_other);
+        EXPECT_TRUE(same_bits(y, fl(w, a_cursor))) << w;
+        EXPECT_TRUE(same_bits(y_other, drag(w, b_cursor))) << w;
+    }
+    for (double w : fl.x()) {
+        double y = 0, y_other = 0;
+        fl.pair_at(drag, w, pair_cursor, y, y_other);
+        EXPECT_TRUE(same_bits(y, fl(w))) << w;
+        EXPECT_TRUE(same_bits(y_other, drag(w))) << w;
+    }
+}
+
 }  // namespace

@@ -53,6 +53,7 @@ struct EngineParams {
     double inertia_kgm2 = 0;                         // as simulated (file or VECTO's formula)
     std::shared_ptr<const TriangulatedMap> fuel_tri; // (Nm, rpm) -> kg/s, VECTO's fuel-map lookup
     bool end_of_step = false;                        // StepScheme::VectoEndOfStep: inertia from end speeds
+    bool limits_share_axis = false;                  // full-load and drag curves on the same speed points
     double aux_power_w = 0;
 };
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "hes/error.hpp"
 
@@ -24,6 +25,10 @@ Curve1D::Curve1D(std::vector<double> x, std::vector<double> y, const std::string
     check_axis(x_, field);
     for (std::size_t i = 0; i < y_.size(); ++i)
         if (!std::isfinite(y_[i])) throw InputError(field, "value is not finite, point " + std::to_string(i));
+}
+
+bool Curve1D::same_axis(const Curve1D& other) const {
+    return x_.size() == other.x_.size() && std::memcmp(x_.data(), other.x_.data(), x_.size() * sizeof(double)) == 0;
 }
 
 }  // namespace hes

@@ -15,6 +15,19 @@ inline double engine_full_load(const Engine& e, double w, Cursors& c) {
     return w > e.max_speed * (1 + 1e-12) ? 0.0 : e.full_load_torque(w, c.full_load);
 }
 
+// Full-load (0 above the maximum speed) and drag torque at w; one lookup for both where the two
+// curves share their speed points (the usual engine file).
+inline void engine_torque_limits(const EngineParams& p, double w, Cursors& c, double& full_load, double& drag) {
+    const Engine& e = *p.engine;
+    if (p.limits_share_axis) {
+        e.full_load_torque.pair_at(e.drag_torque, w, c.full_load, full_load, drag);
+        if (w > e.max_speed * (1 + 1e-12)) full_load = 0.0;
+    } else {
+        full_load = engine_full_load(e, w, c);
+        drag = e.drag_torque(w, c.drag);
+    }
+}
+
 inline double engine_inertia_torque(const EngineParams& p, double w_e, double w_previous, double dt, double alpha) {
     return p.end_of_step ? p.inertia_kgm2 * (w_e * w_e - w_previous * w_previous) / (2 * dt) / w_e : p.inertia_kgm2 * alpha;
 }

@@ -105,8 +105,7 @@ public:
         const double w_e = op.engine_speed;
         const double t_aux = p_.engine.aux_power_w / w_e;
         const double t_inertia = engine_inertia_torque(p_.engine, w_e, st_.history.speed, dt, cl.engine_acceleration);
-        op.full_load = engine_full_load(e_, w_e, cur);
-        op.drag = e_.drag_torque(w_e, cur.drag);
+        engine_torque_limits(p_.engine, w_e, cur, op.full_load, op.drag);
 
         double t_brake = 0;
         bool forward = false;

@@ -42,6 +42,9 @@ public:
 
     OperatingPoint standstill() { return hes::standstill(p_.engine, st_); }
 
+    // The engine speed at the end of the previous step (what the VECTO step scheme's inertia uses).
+    double history_speed() const { return st_.history.speed; }
+
     double fuel_rate(const OperatingPoint& op) { return fuel_map_rate(p_.engine, op, st_); }
 
     // gear 0 while moving: neutral (an imposed gear sequence's traction interruption).
@@ -65,8 +68,11 @@ public:
         Cursors& cur = st_.cursors;
 
         const RoadForces forces = road_forces(p_.road, k, grade, cur.crosswind);
-        op = OperatingPoint{};
+        // In a gear every field of the point is written below; only neutral leaves some at zero.
+        if (gear == 0) op = OperatingPoint{};
         op.gear = gear;
+        op.p[kTractionShortfall] = 0;
+        op.fuel_cut = false;
         book_road_loads(forces, k.v_drive, op);
         const WheelDemand wheel = wheel_demand(p_.road, k, forces, op);
         op.p[kAuxiliaries] = p_.engine.aux_power_w;
@@ -99,8 +105,7 @@ public:
         const double w_e = op.engine_speed;
         const double t_aux = p_.engine.aux_power_w / w_e;
         const double t_inertia = engine_inertia_torque(p_.engine, w_e, st_.history.speed, dt, cl.engine_acceleration);
-        op.full_load = engine_full_load(e_, w_e, cur);
-        op.drag = e_.drag_torque(w_e, cur.drag);
+        engine_torque_limits(p_.engine, w_e, cur, op.full_load, op.drag);
 
         double t_brake = 0;
         bool forward = false;

@@ -343,9 +343,12 @@ SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vect
         const Result& r = results[i];
         const std::size_t c = cycles.size() == 1 ? 0 : i;
         if (with_warnings) {  // as summaries_many gives summary.json's: the vehicle with the run's variant
-            table.warnings[i] = variants.empty() ? run_warnings(*prepared.vehicle, *cycles[c], r)
-                                                 : run_warnings(apply_variant(*prepared.vehicle, variants[variants.size() == 1 ? 0 : i]),
-                                                                *cycles[c], r);
+            // run_warnings reads the vehicle's load-time warnings, wheel radius, final drive, gearbox
+            // and engine; of a variant's fields only the final drive ratio changes any of them, so
+            // only then is the varied vehicle built (a copy per run cost ~5 % of a batch run).
+            const Variant* x = variants.empty() ? nullptr : &variants[variants.size() == 1 ? 0 : i];
+            table.warnings[i] = x && x->final_drive_ratio > 0 ? run_warnings(apply_variant(*prepared.vehicle, *x), *cycles[c], r)
+                                                              : run_warnings(*prepared.vehicle, *cycles[c], r);
         }
         const std::vector<std::size_t>& at = offsets[c];
         if (r.phases.size() != at.size()) throw std::logic_error("summary table: phases and cycle disagree");

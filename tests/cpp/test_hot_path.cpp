@@ -2,6 +2,7 @@
 // Each shortcut must give the same bits as the plain computation; these tests compare them.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -95,6 +96,42 @@ TEST(HotPath, CurvePairOnASharedAxisGivesEachCurvesOwnBits) {
         fl.pair_at(drag, w, pair_cursor, y, y_other);
         EXPECT_TRUE(same_bits(y, fl(w))) << w;
         EXPECT_TRUE(same_bits(y_other, drag(w))) << w;
+    }
+}
+
+// A row-map lookup whose cursor already brackets the point (the fast path) gives the bits of the
+// general lookup with a fresh cursor: the default truck's fuel map and a gear's inverse loss
+// map, swept smoothly and jumping about, on and between grid points, inside and outside the
+// map, and a map with signed zeros (where a zero-weight interpolation would turn -0 into +0).
+TEST(HotPath, RowMapFastPathGivesTheGeneralLookupsBits) {
+    const hes::Vehicle v = hes::load_vehicle_json(hes::default_vehicle_json());
+    const hes::RowMap zeros({1, 1, 1, 2, 2, 2, 3, 3}, {0, 1, 2, 0, 1.5, 2, 0, 2}, {-0.0, -0.0, 5, -0.0, 1, -0.0, 2, -0.0}, "z", false);
+    const hes::RowMap* maps[] = {&v.engine.fuel_map, &v.gearbox.gears[2].loss_map(), &zeros};
+    for (const hes::RowMap* m : maps) {
+        const double s_lo = m->row_s(0), s_hi = m->row_s(m->rows() - 1);
+        double x_lo = m->x()[0], x_hi = m->x()[0];
+        for (double x : m->x()) x_lo = std::min(x_lo, x), x_hi = std::max(x_hi, x);
+        const double ds = s_hi - s_lo, dx = x_hi - x_lo;
+        hes::RowMapCursor cursor;
+        int checked = 0;
+        auto check = [&](double s, double x) {
+            const double fresh = (*m)(s, x);
+            EXPECT_TRUE(same_bits((*m)(s, x, cursor), fresh)) << s << ", " << x;
+            EXPECT_TRUE(same_bits((*m)(s, x, cursor), fresh)) << s << ", " << x << " (again)";
+            ++checked;
+        };
+        for (int i = 0; i <= 3000; ++i) {  // smooth, as from step to step
+            const double t = i / 3000.0;
+            check(s_lo - 0.05 * ds + 1.1 * ds * t, x_lo - 0.1 * dx + 1.2 * dx * (0.5 + 0.5 * std::sin(40 * t)));
+        }
+        for (int i = 0; i < 3000; ++i)  // jumping about
+            check(s_lo - 0.05 * ds + 1.1 * ds * std::fmod(i * 0.618034, 1.0), x_lo - 0.1 * dx + 1.2 * dx * std::fmod(i * 0.414214, 1.0));
+        for (std::size_t r = 0; r < m->rows(); ++r)  // on the grid points, and halfway to the next row
+            for (std::size_t k = m->row_begin(r); k < m->row_begin(r) + m->row_size(r); ++k) {
+                check(m->row_s(r), m->x()[k]);
+                if (r + 1 < m->rows()) check(0.5 * (m->row_s(r) + m->row_s(r + 1)), m->x()[k]);
+            }
+        EXPECT_GT(checked, 6000);
     }
 }
 

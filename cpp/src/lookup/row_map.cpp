@@ -35,4 +35,19 @@ RowMap::RowMap(const std::vector<double>& s, const std::vector<double>& x, const
     z_ = z;
 }
 
+double RowMap::lookup(double s, double x, RowMapCursor& c) const {
+    const std::size_t nr = row_s_.size();
+    if (s <= row_s_[0]) return row_value(0, x, c.col_lo);
+    if (s >= row_s_[nr - 1]) return row_value(nr - 1, x, c.col_hi);
+    const std::size_t prev = c.row;
+    const std::size_t r = find_bracket(row_s_.data(), nr, s, c.row);
+    // Column hints follow the rows: a row that was the upper one is now the lower one (a
+    // hint only speeds the search up; the bracket found is the same).
+    if (r == prev + 1) c.col_lo = c.col_hi;
+    else if (r + 1 == prev) c.col_hi = c.col_lo;
+    const double z0 = row_value(r, x, c.col_lo);
+    const double z1 = row_value(r + 1, x, c.col_hi);
+    return z0 + (s - row_s_[r]) / (row_s_[r + 1] - row_s_[r]) * (z1 - z0);
+}
+
 }  // namespace hes

@@ -29,19 +29,30 @@ public:
            const std::string& field, bool extrapolate_x);
 
     double operator()(double s, double x, RowMapCursor& c) const {
-        const std::size_t nr = row_s_.size();
-        if (s <= row_s_[0]) return row_value(0, x, c.col_lo);
-        if (s >= row_s_[nr - 1]) return row_value(nr - 1, x, c.col_hi);
-        const std::size_t prev = c.row;
-        const std::size_t r = find_bracket(row_s_.data(), nr, s, c.row);
-        // Column hints follow the rows: a row that was the upper one is now the lower one (a
-        // hint only speeds the search up; the bracket found is the same).
-        if (r == prev + 1) c.col_lo = c.col_hi;
-        else if (r + 1 == prev) c.col_hi = c.col_lo;
-        const double z0 = row_value(r, x, c.col_lo);
-        const double z1 = row_value(r + 1, x, c.col_hi);
-        return z0 + (s - row_s_[r]) / (row_s_[r + 1] - row_s_[r]) * (z1 - z0);
+        // Fast path: (s, x) strictly inside the cells the cursor points at (the usual case from
+        // one step to the next). Strictly, so that the general lookup below would find the same
+        // brackets and compute the same expression: the same bits.
+        const std::size_t r = c.row;
+        if (r + 1 < row_s_.size()) {
+            const double s0 = row_s_[r], s1 = row_s_[r + 1];
+            if (s0 < s && s < s1) {
+                const std::size_t* rb = row_begin_.data() + r;
+                const double* x0 = x_.data() + rb[0];
+                const double* x1 = x_.data() + rb[1];
+                const std::size_t i = c.col_lo, j = c.col_hi;
+                if (i + 1 < rb[1] - rb[0] && j + 1 < rb[2] - rb[1] && x0[i] < x && x < x0[i + 1] && x1[j] < x && x < x1[j + 1]) {
+                    const double* z0 = z_.data() + rb[0];
+                    const double* z1 = z_.data() + rb[1];
+                    const double a = z0[i] + (x - x0[i]) / (x0[i + 1] - x0[i]) * (z0[i + 1] - z0[i]);
+                    const double b = z1[j] + (x - x1[j]) / (x1[j + 1] - x1[j]) * (z1[j + 1] - z1[j]);
+                    return a + (s - s0) / (s1 - s0) * (b - a);
+                }
+            }
+        }
+        return lookup(s, x, c);
     }
+    // The general lookup (any cursor; out of line, the fast path above is the common one).
+    double lookup(double s, double x, RowMapCursor& c) const;
     double operator()(double s, double x) const {
         RowMapCursor c;
         return (*this)(s, x, c);

@@ -1,0 +1,56 @@
+"""Cost of one hes.simulate call from Python, by the way the vehicle is given (figures, not a test).
+
+    python benchmarks/bench_simulate.py [CALLS]
+
+Prints the median and best of CALLS calls (default 400) of each form, timed with perf_counter.
+"""
+import json
+import os
+import sys
+import tempfile
+import time
+
+import hes
+
+
+def figures(fn, calls):
+    times = []
+    for _ in range(calls):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    times.sort()
+    return times[len(times) // 2], times[0]
+
+
+def main():
+    calls = int(sys.argv[1]) if len(sys.argv) > 1 else 400
+    text = hes.api.default_vehicle_text()
+    vehicle_dict = json.loads(text)
+    folder = tempfile.mkdtemp()
+    path = os.path.join(folder, "vehicle.json")
+    with open(path, "w") as f:
+        f.write(text)
+    vehicle, vehicle_record = hes.api.load_vehicle(None)
+    cycle, cycle_record = hes.api.load_cycle(None)
+    forms = [
+        ("hes.simulate() (embedded inputs, DataFrame out)", lambda: hes.simulate()),
+        ("hes.simulate(record_steps=False)", lambda: hes.simulate(record_steps=False)),
+        ("hes.simulate(path), the same file again", lambda: hes.simulate(path)),
+        ("hes.simulate(dict)", lambda: hes.simulate(vehicle_dict)),
+        ("_core.run_loaded alone (preparation, run, step table)",
+         lambda: hes._core.run_loaded(vehicle, cycle, [vehicle_record, cycle_record])),
+        ("_core.load_vehicle_dict alone", lambda: hes._core.load_vehicle_dict(vehicle_dict)),
+    ]
+    for _, fn in forms:
+        fn()  # warm: imports, the embedded inputs, the file's cache entry
+    print(f"load average {os.getloadavg()[0]:.2f}, {calls} calls each")
+    for name, fn in forms:
+        median, best = figures(fn, calls)
+        print(f"{name:56s} median {median * 1e3:7.3f} ms   best {best * 1e3:7.3f} ms")
+    os.remove(path)
+    os.rmdir(folder)
+
+
+if __name__ == "__main__":
+    main()

@@ -198,9 +198,7 @@ private:
     // The trace's speed at time t, linear within its steps.
     double speed_at(double t) const {
         const std::size_t n = c_.samples();
-        std::size_t j = std::min(cursor_, n - 1);
-        while (j > 0 && c_.time_s[j] > t) --j;
-        while (j + 1 < n && c_.time_s[j + 1] <= t) ++j;
+        const std::size_t j = sample_at(t, n);
         if (j + 1 >= n) return c_.speed_mps[n - 1];
         const double f = (t - c_.time_s[j]) / (c_.time_s[j + 1] - c_.time_s[j]);
         return c_.speed_mps[j] + f * (c_.speed_mps[j + 1] - c_.speed_mps[j]);
@@ -222,8 +220,9 @@ private:
         return (c_.speed_mps[j + 1] - c_.speed_mps[j]) / (c_.time_s[j + 1] - c_.time_s[j]);
     }
     // The trace step containing time t.
-    std::size_t step_at(double t) const {
-        const std::size_t n = c_.steps();
+    std::size_t step_at(double t) const { return sample_at(t, c_.steps()); }
+    // The last of the first n samples at or before time t (the first if none), walked from the cursor.
+    std::size_t sample_at(double t, std::size_t n) const {
         std::size_t j = std::min(cursor_, n - 1);
         while (j > 0 && c_.time_s[j] > t) --j;
         while (j + 1 < n && c_.time_s[j + 1] <= t) ++j;

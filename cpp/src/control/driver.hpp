@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "../powertrain/step.hpp"
+#include "boundary.hpp"
 #include "step_input.hpp"
 
 namespace hes {
@@ -69,22 +70,46 @@ inline int carrying_gear(Powertrain& pt, const StepInput& in, double v1, int cur
     return best;
 }
 
-// The highest end speed in [0, v1] that `gear` delivers this step (engine inertia as it will be),
-// by bisection; false (v1 and op untouched) when not even the lowest does.
-inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op) {
-    constexpr int kSpeedSearchIterations = 40;
+// The margin of a point to the engine's limits for the full-load searches: engine torque above
+// full load (N m), negative exactly where the point is feasible (a point over the speed limit
+// counts as just beyond).
+inline double full_load_margin(const OperatingPoint& q) {
+    const double m = q.engine_torque - q.full_load * (1 + 1e-12);
+    return q.feasible ? std::min(m, -1e-12) : std::max(m, 1e-12);
+}
+
+// The highest end speed in [0, v1] that `gear` delivers this step (engine inertia as it will be);
+// false (v1 and op untouched) when not even the lowest does. `op_at_v1`: op already holds the
+// point at v1 in `gear` (the caller solved it), else it is solved here. The search (boundary.hpp)
+// ends on a feasible point within 1e-4 N m of full load or 1e-9 m/s of the limit: 1e-4 N m is
+// 5e-8 of a truck engine's full load and, at the 600-15,000 N m per m/s a step's end speed costs
+// at the engine, under 2e-7 m/s; 1e-9 m/s of end speed is half a nanometre over a 0.5 s step. The
+// 40-step bisection it replaces went to 2e-11 m/s of the speed in 41 solves; this takes about six.
+inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op,
+                                 bool op_at_v1 = false) {
     OperatingPoint q;
-    double lo = 0, hi = v1;
-    pt.solve_into(q, in.v0, lo, in.dt, *in.grade, gear);
+    pt.solve_into(q, in.v0, 0.0, in.dt, *in.grade, gear);
     if (!q.feasible) return false;
+    const double f_lo = full_load_margin(q);
     OperatingPoint at_lo = q;
-    for (int it = 0; it < kSpeedSearchIterations; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        pt.solve_into(q, in.v0, mid, in.dt, *in.grade, gear);
-        if (q.feasible) lo = mid, at_lo = q;
-        else hi = mid;
+    if (!op_at_v1) {
+        pt.solve_into(q, in.v0, v1, in.dt, *in.grade, gear);
+        if (q.feasible) {
+            op = q;
+            return true;
+        }
     }
-    v1 = lo;
+    const double f_hi = full_load_margin(op_at_v1 ? op : q);
+    BoundarySearch s;
+    s.margin_tol = 1e-4;
+    v1 = find_boundary(
+        [&](double v) {
+            pt.solve_into(q, in.v0, v, in.dt, *in.grade, gear);
+            const double f = full_load_margin(q);
+            if (f < 0) at_lo = q;
+            return f;
+        },
+        0.0, f_lo, v1, f_hi, s);
     op = at_lo;
     return true;
 }

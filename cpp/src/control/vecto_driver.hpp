@@ -20,6 +20,7 @@
 
 #include "hes/distance_cycle.hpp"
 #include "../powertrain/step.hpp"
+#include "boundary.hpp"
 #include "step_input.hpp"
 
 namespace hes {
@@ -287,21 +288,6 @@ private:
         const double dt = 2 * ds_ / std::max(in.v0 + v_end, 1e-6);
         pt.set_step_dt(dt);
         pt.solve_into(op, in.v0, v_end, dt, *in.grade, gear);
-    }
-
-    // One regula falsi step with the Illinois modification, for a root bracketed by f(lo) < 0 <
-    // f(hi): x (value fx) replaces the bound on its side; when the same side is replaced twice in a
-    // row, the other bound's value is halved, so the bracket closes from both ends.
-    static void illinois_step(double x, double fx, double& lo, double& f_lo, double& hi, double& f_hi, int& side) {
-        if (fx < 0) {
-            lo = x, f_lo = fx;
-            if (side == -1) f_hi *= 0.5;
-            side = -1;
-        } else {
-            hi = x, f_hi = fx;
-            if (side == 1) f_lo *= 0.5;
-            side = 1;
-        }
     }
 
     double brake_start(std::size_t j, double v) const {

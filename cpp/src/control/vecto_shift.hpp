@@ -106,14 +106,14 @@ private:
         // delivers it, else VECTO's full-load ride in the gear (notes 6.5); the polygons judge
         // that point, so a climb shifts down as the speed falls.
         bool reduced = false;
-        if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op);
+        if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op, true);
         int g;
         const double v_wish = wished_speed(driver, s, in, v1);
         if (v_wish != v1) {
             double v_dec = v_wish;
             OperatingPoint dec;
             s.solve_into(dec, v0, v_dec, dt, *in.grade, gear_);
-            if (!dec.feasible) reduce_speed_in_gear(s, in, gear_, v_dec, dec);
+            if (!dec.feasible) reduce_speed_in_gear(s, in, gear_, v_dec, dec, true);
             g = choose(s, in, v_dec, dec);
         } else {
             g = choose(s, in, v1, op);
@@ -125,7 +125,7 @@ private:
                 gear_ = g;
                 engaged_at_ = t0;
                 s.solve_into(op, v0, v1, dt, *in.grade, gear_);
-                if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op);
+                if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op, true);
             } else {
                 last_gear_ = gear_;
                 gear_ = 0;
@@ -268,21 +268,33 @@ private:
     // A step of traction interruption: gear 0, the wished end speed if the road loads decelerate
     // the vehicle at least that much (the brakes take the rest), else the speed it rolls to.
     void roll(Powertrain& s, const StepInput& in, double& v1, OperatingPoint& op) {
-        constexpr int kIterations = 40;
         s.solve_into(op, in.v0, v1, in.dt, *in.grade, 0);
         if (op.p[kTractionShortfall] >= 0) return;
-        double hi = v1, lo = std::max(0.0, in.v0 - 10.0 * in.dt);  // no road decelerates 10 m/s2
-        OperatingPoint q;
-        s.solve_into(q, in.v0, lo, in.dt, *in.grade, 0);
-        OperatingPoint at_lo = q;
-        for (int it = 0; it < kIterations; ++it) {
-            const double mid = 0.5 * (lo + hi);
-            s.solve_into(q, in.v0, mid, in.dt, *in.grade, 0);
-            if (q.p[kTractionShortfall] >= 0) lo = mid, at_lo = q;
-            else hi = mid;
+        // The end speed where the road loads alone decelerate the vehicle (boundary.hpp): the
+        // margin is the power short of it (W), negative where the vehicle rolls at least that fast;
+        // within 1e-9 m/s (the power is booked at the end speed in VECTO's scheme, so it says
+        // nothing near rest: no margin tolerance). No road decelerates 10 m/s2.
+        const double lo = std::max(0.0, in.v0 - 10.0 * in.dt);
+        auto margin = [](const OperatingPoint& q) {
+            return q.p[kTractionShortfall] >= 0 ? std::min(-q.p[kBrake], -1e-12) : std::max(-q.p[kTractionShortfall], 1e-12);
+        };
+        OperatingPoint q, at_lo;
+        bool have_lo = false;
+        BoundarySearch search;
+        const double v = find_boundary(
+            [&](double x) {
+                s.solve_into(q, in.v0, x, in.dt, *in.grade, 0);
+                const double f = margin(q);
+                if (f < 0) at_lo = q, have_lo = true;
+                return f;
+            },
+            lo, std::numeric_limits<double>::quiet_NaN(), v1, margin(op), search);
+        if (have_lo) {
+            v1 = v, op = at_lo;
+        } else {
+            v1 = lo;
+            s.solve_into(op, in.v0, lo, in.dt, *in.grade, 0);
         }
-        v1 = lo;
-        op = at_lo;
     }
 
     // Engaging `g` after an interruption or a declutched roll: lowered while the input speed is

@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <vector>
 
 #include "hes/distance_cycle.hpp"
 #include "../powertrain/step.hpp"
@@ -52,6 +53,10 @@ public:
     VectoDriver(const DistanceCycle& c, const AccelerationLimits& a, bool kinematic = false)
         : c_(c), a_(a), kinematic_(kinematic) {
         halt_pending_ = c_.stop_s[0] > 0;
+        // For the look-ahead: from each row, the first row at or after it where the target changes.
+        const std::size_t n = c_.rows();
+        next_change_.assign(n + 1, n);
+        for (std::size_t j = n; j-- > 1;) next_change_[j] = c_.approach_mps[j] == c_.speed_mps[j - 1] ? next_change_[j + 1] : j;
     }
 
     double step_distance() const { return ds_; }
@@ -106,8 +111,9 @@ public:
             double best = 1e300;
             std::size_t best_row = kNone;
             bool best_coast = false;
-            for (std::size_t j = row_ + 1; j < n && c_.distance_m[j] - s <= window; ++j) {
-                if (c_.approach_mps[j] == c_.speed_mps[j - 1]) continue;  // the target does not change here
+            // Rows where the target does not change are skipped (distances only grow, so a skipped
+            // row beyond the window means every later one is beyond it too).
+            for (std::size_t j = next_change_[row_ + 1]; j < n && c_.distance_m[j] - s <= window; j = next_change_[j + 1]) {
                 const double vn = approach(j);
                 if (vn >= v) continue;
                 const bool coast = !kinematic_ && v >= kLacMinSpeed;
@@ -176,7 +182,10 @@ public:
             // Engine on drag; deceleration at most the LAC 0.5 m/s2, acceleration at most acc(v).
             const double lo = std::sqrt(std::max(0.0, in.v0 * in.v0 - 2 * kLacDeceleration * st.ds));
             const double hi = std::min(accelerate(in.v0, 1e3, st.ds), std::max(st.v_max, lo));
-            coast(pt, in, op.gear, lo, hi, v1, op);
+            // The strategy solved the planned end speed, which is lo, in this gear over this
+            // distance: that point is the lower bound (no second solve of it).
+            const bool solved_lo = v1 == lo && v1 == st.v1;
+            coast(pt, in, op.gear, lo, hi, v1, op, solved_lo ? &op : nullptr);
         } else if (st.action == DriverAction::Accelerate && st.overspeed && underload) {
             // The solved point (brakes holding v1) is the lower bound: no solve for it.
             coast(pt, in, op.gear, v1, std::max(v1, std::min(st.v_max, accelerate(in.v0, 1e3, st.ds))), v1, op, &op);
@@ -416,6 +425,7 @@ private:
     bool mode_coast_ = false;
     double ds_ = 0;
     double last_full_load_a_ = 0;  // the last full-load step's acceleration: the next search's start
+    std::vector<std::size_t> next_change_;  // the first row at or after each where the target changes
 };
 
 }  // namespace hes

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace hes {
 
@@ -17,6 +18,7 @@ struct BoundarySearch {
     double speed_tol = 1e-9;   // stop when the bracket is narrower (m/s)
     double margin_tol = 0;     // or when the accepted side's margin is within this of the limit
     double first_step = 1e-3;  // the secant's second point below the rejected end (m/s)
+    double first_point = std::numeric_limits<double>::quiet_NaN();  // or this point, where given inside
     int max_evaluations = 60;  // a bound only: bisection alone needs about 35 for 1e-9 of 20 m/s
 };
 
@@ -48,7 +50,7 @@ double find_boundary(F&& f, double lo, double f_lo, double hi, double f_hi, cons
     // Secant steps from the rejected end, aimed a little past the limit (by half the margin
     // tolerance, or 1e-5 of the present margin where that is more) so that a curved margin,
     // approached from one side, is still crossed and bracketed.
-    double xa = hi, fa = f_hi, xb = hi - s.first_step;
+    double xa = hi, fa = f_hi, xb = s.first_point > lo && s.first_point < hi ? s.first_point : hi - s.first_step;
     for (int it = 0; it < 4 && xb > lo && xb < hi; ++it) {
         const double fb = f(xb);
         ++evals;

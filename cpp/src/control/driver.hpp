@@ -21,6 +21,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "../powertrain/step.hpp"
@@ -85,8 +86,10 @@ inline double full_load_margin(const OperatingPoint& q) {
 // 5e-8 of a truck engine's full load and, at the 600-15,000 N m per m/s a step's end speed costs
 // at the engine, under 2e-7 m/s; 1e-9 m/s of end speed is half a nanometre over a 0.5 s step. The
 // 40-step bisection it replaces went to 2e-11 m/s of the speed in 41 solves; this takes about six.
+// `a_guess`: an acceleration the answer is likely near (the previous full-load step's in the same
+// gear, on a climb), where the search starts instead of just below v1; NaN for none.
 inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op,
-                                 bool op_at_v1 = false) {
+                                 bool op_at_v1 = false, double a_guess = std::numeric_limits<double>::quiet_NaN()) {
     OperatingPoint q;
     pt.solve_into(q, in.v0, 0.0, in.dt, *in.grade, gear);
     if (!q.feasible) return false;
@@ -102,6 +105,7 @@ inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, 
     const double f_hi = full_load_margin(op_at_v1 ? op : q);
     BoundarySearch s;
     s.margin_tol = 1e-4;
+    if (a_guess == a_guess) s.first_point = in.v0 + a_guess * in.dt;
     v1 = find_boundary(
         [&](double v) {
             pt.solve_into(q, in.v0, v, in.dt, *in.grade, gear);

@@ -106,7 +106,7 @@ private:
         // delivers it, else VECTO's full-load ride in the gear (notes 6.5); the polygons judge
         // that point, so a climb shifts down as the speed falls.
         bool reduced = false;
-        if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op, true);
+        if (!op.feasible) reduced = reduce_in_gear(s, in, v1, op);
         int g;
         const double v_wish = wished_speed(driver, s, in, v1);
         if (v_wish != v1) {
@@ -125,7 +125,7 @@ private:
                 gear_ = g;
                 engaged_at_ = t0;
                 s.solve_into(op, v0, v1, dt, *in.grade, gear_);
-                if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op, true);
+                if (!op.feasible) reduced = reduce_in_gear(s, in, v1, op);
             } else {
                 last_gear_ = gear_;
                 gear_ = 0;
@@ -247,6 +247,15 @@ private:
         return g;
     }
 
+    // The full-load ride in the engaged gear (driver.hpp), its search started from the previous
+    // step's full-load acceleration where that step rode full load in the same gear.
+    bool reduce_in_gear(Powertrain& s, const StepInput& in, double& v1, OperatingPoint& op) {
+        const bool warm = reduced_gear_ == gear_ && reduced_k_ + 1 == in.k;
+        const bool ok = reduce_speed_in_gear(s, in, gear_, v1, op, true, warm ? reduced_a_ : std::numeric_limits<double>::quiet_NaN());
+        if (ok) reduced_gear_ = gear_, reduced_k_ = in.k, reduced_a_ = (v1 - in.v0) / in.dt;
+        return ok;
+    }
+
     // VECTO's PT1 full load (notes 4.7): the stationary power approached from the previous step's
     // power with the time constant at this speed over the previous step's length, at least the
     // full-load power at idle.
@@ -364,6 +373,9 @@ private:
     double engage_at_ = 0, engaged_at_ = -std::numeric_limits<double>::infinity();
     double rest_at_ = std::numeric_limits<double>::quiet_NaN();  // start of the last standstill step
     double aux_w_ = 0, prev_power_ = 0, prev_dt_ = 0.5;           // the previous step's engine power and length
+    int reduced_gear_ = 0;           // the last full-load ride's gear, step and acceleration
+    std::size_t reduced_k_ = static_cast<std::size_t>(-2);
+    double reduced_a_ = 0;
 };
 
 }  // namespace hes

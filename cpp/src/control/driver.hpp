@@ -80,21 +80,17 @@ inline double full_load_margin(const OperatingPoint& q) {
 }
 
 // The highest end speed in [0, v1] that `gear` delivers this step (engine inertia as it will be);
-// false (v1 and op untouched) when not even the lowest does. `op_at_v1`: op already holds the
+// false (v1 and op untouched) when not even the lowest (0) does. `op_at_v1`: op already holds the
 // point at v1 in `gear` (the caller solved it), else it is solved here. The search (boundary.hpp)
 // ends on a feasible point within 1e-4 N m of full load or 1e-9 m/s of the limit: 1e-4 N m is
 // 5e-8 of a truck engine's full load and, at the 600-15,000 N m per m/s a step's end speed costs
 // at the engine, under 2e-7 m/s; 1e-9 m/s of end speed is half a nanometre over a 0.5 s step. The
-// 40-step bisection it replaces went to 2e-11 m/s of the speed in 41 solves; this takes about six.
+// 40-step bisection it replaces went to 2e-11 m/s of the speed in 41 solves; this takes about four.
 // `a_guess`: an acceleration the answer is likely near (the previous full-load step's in the same
 // gear, on a climb), where the search starts instead of just below v1; NaN for none.
 inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op,
                                  bool op_at_v1 = false, double a_guess = std::numeric_limits<double>::quiet_NaN()) {
-    OperatingPoint q;
-    pt.solve_into(q, in.v0, 0.0, in.dt, *in.grade, gear);
-    if (!q.feasible) return false;
-    const double f_lo = full_load_margin(q);
-    OperatingPoint at_lo = q;
+    OperatingPoint q, at_lo;
     if (!op_at_v1) {
         pt.solve_into(q, in.v0, v1, in.dt, *in.grade, gear);
         if (q.feasible) {
@@ -106,15 +102,24 @@ inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, 
     BoundarySearch s;
     s.margin_tol = 1e-4;
     if (a_guess == a_guess) s.first_point = in.v0 + a_guess * in.dt;
-    v1 = find_boundary(
-        [&](double v) {
-            pt.solve_into(q, in.v0, v, in.dt, *in.grade, gear);
+    // The point at rest at the step's end (the most feasible: least torque, least speed) is solved
+    // only where the search needs it or finds nothing feasible above it.
+    bool found = false;
+    const double v = find_boundary(
+        [&](double x) {
+            pt.solve_into(q, in.v0, x, in.dt, *in.grade, gear);
             const double f = full_load_margin(q);
-            if (f < 0) at_lo = q;
+            if (f < 0) at_lo = q, found = true;
             return f;
         },
-        0.0, f_lo, v1, f_hi, s);
-    op = at_lo;
+        0.0, std::numeric_limits<double>::quiet_NaN(), v1, f_hi, s);
+    if (!found) {
+        pt.solve_into(q, in.v0, 0.0, in.dt, *in.grade, gear);
+        if (!q.feasible) return false;
+        v1 = 0, op = q;
+        return true;
+    }
+    v1 = v, op = at_lo;
     return true;
 }
 

@@ -399,10 +399,40 @@ private:
             v1 = lo, op = q;
             return;
         }
-        double f_hi = f(hi, q);
-        if (f_hi <= 0) {  // coasting would exceed hi: brake to hold it
-            v1 = hi, op = q;
-            return;
+        // Warm start: a coast in the same gear in the step before ended at an acceleration this
+        // one is likely near. Its point, then secant steps from it, usually bracket the drag point
+        // tightly without the point at hi (solved only when the root may lie at or beyond it).
+        double f_hi = 0;
+        bool have_hi = false;
+        if (coast_gear_ == gear && coast_k_ + 1 == in.k) {
+            const double x0 = std::sqrt(std::max(0.0, in.v0 * in.v0 + 2 * coast_a_ * st_ds()));
+            if (x0 > lo && x0 < hi) {
+                double xa = lo, fa = f_lo, x = x0;
+                for (int it = 0; it < 3; ++it) {
+                    const double fx = f(x, q);
+                    if (std::abs(fx) < 0.5) {  // within 0.5 W, as VECTO's search
+                        v1 = x, op = q;
+                        remember_coast(in, gear, x);
+                        return;
+                    }
+                    if (fx > 0) {
+                        hi = x, f_hi = fx, have_hi = true;
+                        break;
+                    }
+                    lo = x, f_lo = fx;
+                    const double xn = fx > fa ? x - fx * (x - xa) / (fx - fa) : hi;
+                    xa = x, fa = fx;
+                    if (!(xn > lo && xn < hi)) break;
+                    x = xn;
+                }
+            }
+        }
+        if (!have_hi) {
+            f_hi = f(hi, q);
+            if (f_hi <= 0) {  // coasting would exceed hi: brake to hold it
+                v1 = hi, op = q;
+                return;
+            }
         }
         int side = 0;
         double x = hi;
@@ -412,7 +442,13 @@ private:
             if (std::abs(fx) < 0.5 || hi - lo < 1e-9) break;  // within 0.5 W, as VECTO's search
             illinois_step(x, fx, lo, f_lo, hi, f_hi, side);
         }
+        remember_coast(in, gear, x);
         v1 = x, op = q;
+    }
+
+    double st_ds() const { return ds_; }
+    void remember_coast(const StepInput& in, int gear, double v_end) {
+        coast_gear_ = gear, coast_k_ = in.k, coast_a_ = (v_end * v_end - in.v0 * in.v0) / (2 * ds_);
     }
 
     const DistanceCycle& c_;
@@ -426,6 +462,9 @@ private:
     double ds_ = 0;
     double last_full_load_a_ = 0;  // the last full-load step's acceleration: the next search's start
     std::vector<std::size_t> next_change_;  // the first row at or after each where the target changes
+    int coast_gear_ = 0;  // the last coast search's gear, step and acceleration over its distance
+    std::size_t coast_k_ = static_cast<std::size_t>(-2);
+    double coast_a_ = 0;
 };
 
 }  // namespace hes

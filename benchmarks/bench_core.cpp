@@ -4,6 +4,8 @@
 //
 //     hes_bench [repeats] [batch_runs]
 //     hes_bench --profile N     # N summary-only runs, nothing else (for callgrind)
+//     hes_bench --profile-many N [THREADS]   # the same N runs through simulate_many (results kept)
+//     hes_bench --profile-table N [THREADS]  # through summary_table_many with warnings, as hes.batch calls it
 //     hes_bench --long N        # one summary-only run of N steps (the demo cycle repeated): time, peak RSS
 //     hes_bench --distance VEHICLE.json CYCLE.vdri [MODEL] [REPEATS] [KEY=VALUE...]
 //                               # VECTO's driver over a distance cycle (vehicle prepared once): median wall
@@ -106,6 +108,18 @@ int main(int argc, char** argv) {
     if (argc > 2 && std::strcmp(argv[1], "--profile") == 0) {
         const int n = std::atoi(argv[2]);
         for (int i = 0; i < n; ++i) checksum += hes::simulate(*prepared, c, argc > 3).total.co2_g;
+        std::printf("%.6g\n", checksum);
+        return 0;
+    }
+    if (argc > 2 && (std::strcmp(argv[1], "--profile-many") == 0 || std::strcmp(argv[1], "--profile-table") == 0)) {
+        const std::vector<const hes::Cycle*> cycles(static_cast<std::size_t>(std::atoi(argv[2])), &c);
+        const unsigned threads = argc > 3 ? static_cast<unsigned>(std::atoi(argv[3])) : 1;
+        if (std::strcmp(argv[1], "--profile-many") == 0) {
+            for (const hes::Result& r : hes::simulate_many(*prepared, cycles, {}, threads, false)) checksum += r.total.co2_g;
+        } else {
+            const hes::SummaryTable t = hes::summary_table_many(*prepared, cycles, {}, threads, false, true);
+            for (std::size_t i = 0; i < t.rows; ++i) checksum += t.values[i * t.columns.size()];
+        }
         std::printf("%.6g\n", checksum);
         return 0;
     }

@@ -287,32 +287,60 @@ Vehicle apply_variant(const Vehicle& vehicle, const Variant& x) {
     return v;
 }
 
-std::vector<Result> simulate_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
-                                  const std::vector<Variant>& variants, unsigned threads, bool record_steps) {
+namespace {
+
+bool same_variant(const Variant& a, const Variant& b) {
+    return a.payload_fraction == b.payload_fraction && a.passengers == b.passengers && a.cda_m2 == b.cda_m2 &&
+           a.rolling_resistance_coefficient == b.rolling_resistance_coefficient && a.final_drive_ratio == b.final_drive_ratio;
+}
+
+}  // namespace
+
+std::size_t run_count(const std::vector<const Cycle*>& cycles, const std::vector<Variant>& variants) {
     const std::size_t nc = cycles.size(), nv = variants.size();
     if (nc == 0) throw InputError("cycles", "no cycle given");
     if (nc > 1 && nv > 1 && nc != nv)
         throw InputError("variants", "give one cycle, one variant, or as many variants as cycles (" + std::to_string(nc) +
                                          " cycles, " + std::to_string(nv) + " variants)");
+    return std::max(nc, nv);
+}
+
+std::size_t for_each_run(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
+                         const std::vector<Variant>& variants, unsigned threads, const RunFunction& run) {
+    const std::size_t runs = run_count(cycles, variants);
+    const std::size_t nc = cycles.size(), nv = variants.size();
     for (const Variant& x : variants) check_variant(x);
-    const std::size_t runs = std::max(nc, nv);
-    std::vector<Result> results(runs);
     if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
     threads = static_cast<unsigned>(std::min<std::size_t>(threads, runs));
+    // One variant for every run: prepared once, shared by all (its tables are immutable).
+    std::shared_ptr<const PreparedVehicle> shared;
+    if (nv == 1) shared = prepare(prepared, variants[0]);
 
     std::atomic<std::size_t> next{0};
     std::exception_ptr error;
     std::size_t error_at = runs;
     std::mutex error_mutex;
     auto work = [&] {
-        for (std::size_t i; (i = next.fetch_add(1)) < runs;) {
+        // Per thread: the last variant prepared, kept while the next runs ask the same one (a
+        // sweep's table often repeats a variant; a batch gives every run its own copy of it).
+        std::shared_ptr<const PreparedVehicle> last;
+        const Variant* last_variant = nullptr;
+        for (std::size_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < runs;) {
             try {
                 const Cycle& c = *cycles[nc == 1 ? 0 : i];
                 if (nv == 0) {
-                    results[i] = simulate(prepared, c, record_steps);
+                    run(i, prepared, c);
+                } else if (shared) {
+                    run(i, *shared, c);
                 } else {
-                    const auto variant = prepare(prepared, variants[nv == 1 ? 0 : i]);
-                    results[i] = simulate(*variant, c, record_steps);
+                    const Variant& x = variants[i];
+                    if (!last_variant || !same_variant(*last_variant, x)) {
+                        last.reset();  // a failed prepare leaves nothing to reuse
+                        last_variant = nullptr;
+                        last = prepare(prepared, x);
+                        last_variant = &x;
+                    }
+                    run(i, *last, c);
                 }
             } catch (...) {
                 std::lock_guard<std::mutex> lock(error_mutex);
@@ -324,10 +352,20 @@ std::vector<Result> simulate_many(const PreparedVehicle& prepared, const std::ve
         work();
     } else {
         std::vector<std::thread> pool;
+        pool.reserve(threads);
         for (unsigned t = 0; t < threads; ++t) pool.emplace_back(work);
         for (auto& t : pool) t.join();
     }
     if (error) std::rethrow_exception(error);
+    return runs;
+}
+
+std::vector<Result> simulate_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
+                                  const std::vector<Variant>& variants, unsigned threads, bool record_steps) {
+    std::vector<Result> results(run_count(cycles, variants));
+    for_each_run(prepared, cycles, variants, threads, [&](std::size_t i, const PreparedVehicle& v, const Cycle& c) {
+        results[i] = simulate(v, c, record_steps);
+    });
     return results;
 }
 

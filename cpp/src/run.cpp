@@ -1,5 +1,6 @@
 #include "hes/run.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cerrno>
@@ -89,7 +90,35 @@ void append_number(std::string& out, double v) {
 
 }  // namespace
 
+namespace {
+
+bool summary_finite(const Summary& s) {
+    bool ok = std::isfinite(s.mean_speed_kmh);
+#define HES_FINITE_FIELD(name, type, merge, expr) ok &= static_cast<bool>(std::isfinite(static_cast<double>(s.name)));
+    HES_SUMMARY_FIELDS(HES_FINITE_FIELD)
+#undef HES_FINITE_FIELD
+    for (int t = 0; t < kEnergyTermCount; ++t) ok &= static_cast<bool>(std::isfinite(s.energy_kwh[t]));
+    return ok;
+}
+
+// Whether check_finite would pass, without building any text: the step table, the summaries and
+// the derived vehicle figures all finite.
+bool all_finite(const Result& r, double mass_kg, double payload_kg, double wheels_inertia_kgm2) {
+    const StepTable& st = r.steps;
+    const Eigen::Index cols = std::min<Eigen::Index>(kStepColumnCount, st.cols());
+    if (st.rows() > 0 && cols > 0 && !st.leftCols(cols).isFinite().all()) return false;
+    bool ok = summary_finite(r.total);
+    for (const Summary& p : r.phases) ok &= summary_finite(p);
+    for (double x : {mass_kg, payload_kg, r.rolling_resistance_coefficient, r.engine_inertia_kgm2, wheels_inertia_kgm2})
+        ok &= static_cast<bool>(std::isfinite(x));
+    return ok;
+}
+
+}  // namespace
+
 void check_finite(const RunOutput& out) {
+    // The message names the first quantity that is not finite; it is built only when there is one.
+    if (all_finite(out.result, out.vehicle.mass_kg, out.vehicle.payload_kg, out.vehicle.wheels_inertia_kgm2)) return;
     auto check_summary = [](const Summary& s) {
         const std::string where = s.phase.empty() ? "summary" : "phases." + s.phase;
         auto bad = [&](const std::string& name, double x) {
@@ -140,7 +169,44 @@ void summary_column_names(bool total, const std::string& prefix, std::vector<std
     });
 }
 
+CycleFacts cycle_facts(const Cycle& c) {
+    CycleFacts f;
+    // The cycle's own distance (a distance cycle's length, a time trace's integral).
+    if (c.distance_based()) f.trace_m = c.distance->length_m();
+    else
+        for (std::size_t k = 0; k + 1 < c.samples(); ++k)
+            f.trace_m += 0.5 * (c.speed_mps[k] + c.speed_mps[k + 1]) * (c.time_s[k + 1] - c.time_s[k]);
+    // Altitude noise: the climb step by step against the climb over stretches of 100 m or more.
+    if (c.grade_from_altitude) {
+        double climb_steps = 0, climb_stretches = 0, stretch_m = 0, stretch_rise = 0;
+        for (std::size_t k = 0; k + 1 < c.samples(); ++k) {
+            const double ds = 0.5 * (c.speed_mps[k] + c.speed_mps[k + 1]) * (c.time_s[k + 1] - c.time_s[k]);
+            const double rise = c.grade[k] * ds;
+            climb_steps += std::max(rise, 0.0);
+            stretch_m += ds, stretch_rise += rise;
+            if (stretch_m >= 100.0 || k + 2 == c.samples()) {
+                climb_stretches += std::max(stretch_rise, 0.0);
+                stretch_m = stretch_rise = 0;
+            }
+        }
+        if (climb_steps > 1.5 * climb_stretches + 10.0) {
+            char buf[512];
+            std::snprintf(buf, sizeof buf,
+                          "cycle.altitude_m: the altitude climbs %.0f m step by step but %.0f m over 100 m stretches: "
+                          "measurement noise inflates the grade energy (smooth it: hes certify --real-road, "
+                          "hes.cycles.real_road_cycle)",
+                          climb_steps, climb_stretches);
+            f.altitude_warning = buf;
+        }
+    }
+    return f;
+}
+
 std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Result& r) {
+    return run_warnings(v, c, r, cycle_facts(c));
+}
+
+std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Result& r, const CycleFacts& facts) {
     std::vector<std::string> w = v.warnings;
     char buf[512];
     const Summary& s = r.total;
@@ -183,13 +249,8 @@ std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Re
             w.push_back(buf);
         }
     }
-    // Motion: the cycle's own distance (a distance cycle's length, a time trace's integral)
-    // against the simulated one.
-    double trace_m = 0;
-    if (c.distance_based()) trace_m = c.distance->length_m();
-    else
-        for (std::size_t k = 0; k + 1 < c.samples(); ++k)
-            trace_m += 0.5 * (c.speed_mps[k] + c.speed_mps[k + 1]) * (c.time_s[k + 1] - c.time_s[k]);
+    // Motion: the cycle's own distance against the simulated one.
+    const double trace_m = facts.trace_m;
     const double hours = s.duration_s / 3600.0;
     if (trace_m <= 0) {
         std::snprintf(buf, sizeof buf,
@@ -203,28 +264,7 @@ std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Re
                       s.distance_km, trace_m * 1e-3, s.reduced_speed_time_s);
         w.push_back(buf);
     }
-    // Altitude noise: the climb step by step against the climb over stretches of 100 m or more.
-    if (c.grade_from_altitude) {
-        double climb_steps = 0, climb_stretches = 0, stretch_m = 0, stretch_rise = 0;
-        for (std::size_t k = 0; k + 1 < c.samples(); ++k) {
-            const double ds = 0.5 * (c.speed_mps[k] + c.speed_mps[k + 1]) * (c.time_s[k + 1] - c.time_s[k]);
-            const double rise = c.grade[k] * ds;
-            climb_steps += std::max(rise, 0.0);
-            stretch_m += ds, stretch_rise += rise;
-            if (stretch_m >= 100.0 || k + 2 == c.samples()) {
-                climb_stretches += std::max(stretch_rise, 0.0);
-                stretch_m = stretch_rise = 0;
-            }
-        }
-        if (climb_steps > 1.5 * climb_stretches + 10.0) {
-            std::snprintf(buf, sizeof buf,
-                          "cycle.altitude_m: the altitude climbs %.0f m step by step but %.0f m over 100 m stretches: "
-                          "measurement noise inflates the grade energy (smooth it: hes certify --real-road, "
-                          "hes.cycles.real_road_cycle)",
-                          climb_steps, climb_stretches);
-            w.push_back(buf);
-        }
-    }
+    if (!facts.altitude_warning.empty()) w.push_back(facts.altitude_warning);
     if (s.fuel_map_outside_steps > 0) {
         std::snprintf(buf, sizeof buf, "engine.fuel_map: %d steps outside the fuel map (the bilinear value was used)",
                       s.fuel_map_outside_steps);
@@ -305,17 +345,33 @@ std::vector<std::string> summaries_many(const PreparedVehicle& prepared, const s
 SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
                                 const std::vector<Variant>& variants, unsigned threads, bool record_steps,
                                 bool with_warnings) {
-    std::vector<Result> results = simulate_many(prepared, cycles, variants, threads, record_steps);
+    const std::size_t runs = run_count(cycles, variants);
     SummaryTable table;
     summary_column_names(true, "", table.columns);
     const std::size_t total_columns = table.columns.size();
     std::vector<std::string> phase_columns;  // a phase's names without the prefix
     summary_column_names(false, "", phase_columns);
-    // The phases of all the cycles, in order of first appearance; per cycle, each of its phases'
-    // first column.
+    // The phases of all the cycles, in order of first appearance; per distinct cycle, each of its
+    // phases' first column and the facts its warnings need (a batch often passes one cycle object
+    // many times: worked out once for it).
     std::vector<std::string> phases;
-    std::vector<std::vector<std::size_t>> offsets(cycles.size());
+    std::vector<std::size_t> cycle_of(cycles.size());  // index into the distinct cycles
+    std::vector<const Cycle*> distinct;
+    std::vector<std::vector<std::size_t>> offsets;
+    std::vector<CycleFacts> facts;
     for (std::size_t c = 0; c < cycles.size(); ++c) {
+        if (c > 0 && cycles[c] == cycles[c - 1]) {
+            cycle_of[c] = cycle_of[c - 1];
+            continue;
+        }
+        const auto seen = std::find(distinct.begin(), distinct.end(), cycles[c]);
+        if (seen != distinct.end() && distinct.size() <= 64) {  // a short search only; beyond, a repeat is recomputed
+            cycle_of[c] = static_cast<std::size_t>(seen - distinct.begin());
+            continue;
+        }
+        cycle_of[c] = distinct.size();
+        distinct.push_back(cycles[c]);
+        std::vector<std::size_t> at;
         for (const std::string& name : cycles[c]->phase_names) {
             std::size_t p = 0;
             while (p < phases.size() && phases[p] != name) ++p;
@@ -323,33 +379,40 @@ SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vect
                 phases.push_back(name);
                 for (const std::string& column : phase_columns) table.columns.push_back(name + "." + column);
             }
-            offsets[c].push_back(total_columns + p * phase_columns.size());
+            at.push_back(total_columns + p * phase_columns.size());
         }
+        offsets.push_back(std::move(at));
+        if (with_warnings) facts.push_back(cycle_facts(*cycles[c]));
     }
     const std::size_t vehicle_columns = table.columns.size();
     table.columns.push_back("mass_kg");
     table.columns.push_back("payload_kg");
     const std::size_t k = table.columns.size();
-    table.rows = results.size();
+    table.rows = runs;
     table.values.assign(table.rows * k, std::numeric_limits<double>::quiet_NaN());
-    RunOutput checked;  // check_finite per run, as summaries_many does: the table must not turn a divergence into NaN
-    checked.vehicle = *prepared.vehicle;
-    if (with_warnings) table.warnings.resize(results.size());
-    for (std::size_t i = 0; i < results.size(); ++i) {
-        checked.vehicle.mass_kg = results[i].mass_kg;
-        checked.vehicle.payload_kg = results[i].payload_kg;
-        checked.result = std::move(results[i]);
-        check_finite(checked);
-        results[i] = std::move(checked.result);
-        const Result& r = results[i];
-        const std::size_t c = cycles.size() == 1 ? 0 : i;
+    if (with_warnings) table.warnings.resize(runs);
+    // Each run, on the pool's thread: simulated, checked (check_finite, as summaries_many does: the
+    // table must not turn a divergence into NaN), its warnings, its row written in place. Nothing
+    // is kept per run beyond its row and warnings.
+    const Vehicle& vehicle = *prepared.vehicle;
+    for_each_run(prepared, cycles, variants, threads, [&](std::size_t i, const PreparedVehicle& pv, const Cycle& cycle) {
+        const Result r = simulate(pv, cycle, record_steps);
+        if (!all_finite(r, r.mass_kg, r.payload_kg, vehicle.wheels_inertia_kgm2)) {
+            RunOutput checked;  // the message check_finite gives
+            checked.vehicle.mass_kg = r.mass_kg;
+            checked.vehicle.payload_kg = r.payload_kg;
+            checked.vehicle.wheels_inertia_kgm2 = vehicle.wheels_inertia_kgm2;
+            checked.result = r;
+            check_finite(checked);
+        }
+        const std::size_t c = cycle_of[cycles.size() == 1 ? 0 : i];
         if (with_warnings) {  // as summaries_many gives summary.json's: the vehicle with the run's variant
             // run_warnings reads the vehicle's load-time warnings, wheel radius, final drive, gearbox
             // and engine; of a variant's fields only the final drive ratio changes any of them, so
             // only then is the varied vehicle built (a copy per run cost ~5 % of a batch run).
             const Variant* x = variants.empty() ? nullptr : &variants[variants.size() == 1 ? 0 : i];
-            table.warnings[i] = x && x->final_drive_ratio > 0 ? run_warnings(apply_variant(*prepared.vehicle, *x), *cycles[c], r)
-                                                              : run_warnings(*prepared.vehicle, *cycles[c], r);
+            table.warnings[i] = x && x->final_drive_ratio > 0 ? run_warnings(apply_variant(vehicle, *x), cycle, r, facts[c])
+                                                              : run_warnings(vehicle, cycle, r, facts[c]);
         }
         const std::vector<std::size_t>& at = offsets[c];
         if (r.phases.size() != at.size()) throw std::logic_error("summary table: phases and cycle disagree");
@@ -358,7 +421,7 @@ SummaryTable summary_table_many(const PreparedVehicle& prepared, const std::vect
         for (std::size_t p = 0; p < r.phases.size(); ++p) put_summary_numbers(r.phases[p], r.fuel, r.payload_kg, row + at[p]);
         row[vehicle_columns] = r.mass_kg;
         row[vehicle_columns + 1] = r.payload_kg;
-    }
+    });
     return table;
 }
 

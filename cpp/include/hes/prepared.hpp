@@ -8,6 +8,8 @@
 //     auto rs = hes::simulate_many(*p, {&cycle}, variants, 2);  // variants on a thread pool
 #pragma once
 
+#include <cstddef>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -120,5 +122,17 @@ Result simulate(const PreparedVehicle& prepared, const Cycle& cycle, bool record
 // run. Results come in input order and are bit-identical to serial runs.
 std::vector<Result> simulate_many(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
                                   const std::vector<Variant>& variants, unsigned threads, bool record_steps);
+
+// The pool under simulate_many (and the summary table): checks the pairing and the variants as
+// simulate_many does, then calls run(i, vehicle, cycle) once for every run i on `threads`
+// std::threads (0: the machine's cores), `vehicle` being the prepared vehicle with run i's
+// variant. Runs are handed out one at a time from an atomic counter; everything a run writes
+// belongs to that run. The first exception in input order is rethrown after all threads end.
+// Returns the number of runs.
+using RunFunction = std::function<void(std::size_t run, const PreparedVehicle& vehicle, const Cycle& cycle)>;
+std::size_t for_each_run(const PreparedVehicle& prepared, const std::vector<const Cycle*>& cycles,
+                         const std::vector<Variant>& variants, unsigned threads, const RunFunction& run);
+// The number of runs simulate_many's pairing gives (InputError as simulate_many for a bad pairing).
+std::size_t run_count(const std::vector<const Cycle*>& cycles, const std::vector<Variant>& variants);
 
 }  // namespace hes

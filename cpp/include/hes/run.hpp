@@ -56,6 +56,14 @@ struct RunOutput {
 // grade energy, fuel-map lookups outside the map. Computed from the cycle and the result after
 // the run; the simulation itself is not changed.
 std::vector<std::string> run_warnings(const Vehicle& vehicle, const Cycle& cycle, const Result& result);
+// What run_warnings takes from the cycle alone (its own distance, its altitude-noise warning):
+// worked out once per cycle by a batch, not once per run.
+struct CycleFacts {
+    double trace_m = 0;            // a distance cycle's length, a time trace's integral of speed
+    std::string altitude_warning;  // "" or the altitude-noise warning
+};
+CycleFacts cycle_facts(const Cycle& cycle);
+std::vector<std::string> run_warnings(const Vehicle& vehicle, const Cycle& cycle, const Result& result, const CycleFacts& facts);
 // --strict / strict=True: a run with warnings is bad input (InputError naming the first
 // warning's field; the reason counts the others).
 void check_strict(const RunOutput& out);

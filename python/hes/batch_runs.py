@@ -69,7 +69,7 @@ def _missing(value: Any) -> bool:
 
 class _Spec:
     __slots__ = ("index", "run_id", "vehicle", "cycle", "payload_fraction", "passengers", "model", "overrides",
-                 "given")
+                 "given", "parsed")
 
     def __init__(self, index, run_id, vehicle, cycle, payload_fraction, passengers, model, overrides, given):
         self.index = index
@@ -81,6 +81,7 @@ class _Spec:
         self.model = model
         self.overrides = overrides  # tuple of (key, value) in OVERRIDE_KEYS order
         self.given = given  # the key columns of the result row
+        self.parsed = None  # normalise_runs: the parsed row, shared by the specs of one row object
 
 
 def _number(value, field: str) -> float:
@@ -104,9 +105,69 @@ def _resolve(path, base_dir):
     return path
 
 
+def _label(value, fallback):
+    if value is None:
+        return fallback
+    if isinstance(value, (str, os.PathLike)):
+        text = os.fspath(value)
+        return "python:json" if is_json_text(value) else text
+    return "python:" + ("dataframe" if isinstance(value, pd.DataFrame) else "dict")
+
+
+_RUN_KEY_SET = frozenset(RUN_KEYS)
+
+
+def _parse_row(i, row, base_dir, field_of) -> tuple:
+    """One run's row checked for shape: (vehicle, cycle, payload_fraction, passengers, model,
+    overrides, run_id or None, the key columns of its result row with run_id None)."""
+    if not isinstance(row, Mapping):
+        _error(field_of(i, ""), f"must be a mapping of run keys, got {type(row).__name__}")
+    if not _RUN_KEY_SET.issuperset(row):
+        unknown = [k for k in row if k not in _RUN_KEY_SET]
+        _error(field_of(i, str(unknown[0])), "unknown run key; known: " + ", ".join(RUN_KEYS))
+    get = dict.fromkeys(RUN_KEYS)
+    for k, v in row.items():
+        if not _missing(v):
+            get[k] = v
+    vehicle = get["vehicle"]
+    if vehicle is not None and not isinstance(vehicle, (str, os.PathLike, Mapping)):
+        _error(field_of(i, "vehicle"), f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
+    if isinstance(vehicle, (str, os.PathLike)) and not is_json_text(vehicle):
+        vehicle = _resolve(vehicle, base_dir)
+    cycle = get["cycle"]
+    if cycle is not None and not isinstance(cycle, (str, os.PathLike, Mapping, pd.DataFrame)):
+        _error(field_of(i, "cycle"), f"must be a path, a DataFrame or a dict, got {type(cycle).__name__}")
+    if isinstance(cycle, (str, os.PathLike)):
+        cycle = _resolve(cycle, base_dir)
+    pf = None if get["payload_fraction"] is None else _number(get["payload_fraction"], field_of(i, "payload_fraction"))
+    pax = None if get["passengers"] is None else _number(get["passengers"], field_of(i, "passengers"))
+    if pax is not None and float(pax).is_integer():  # the range is checked per run (hes::check_loading)
+        pax = int(pax)
+    elif pax is not None:  # not a whole number: a malformed run, refused up front with the rule's own reason
+        try:
+            _core.check_loading(None, pax)
+        except _core.InputError as e:
+            _error(field_of(i, "passengers"), e.reason)
+    model = "paper" if get["model"] is None else get["model"]
+    if not isinstance(model, str):
+        _error(field_of(i, "model"), f"must be a preset name, got {type(model).__name__}")
+    model = model.strip()
+    overrides = tuple((k, _number(get[k], field_of(i, k))) for k in OVERRIDE_KEYS if get[k] is not None)
+    run_id = None if get["run_id"] is None else str(get["run_id"])
+    given = {"run_id": None,
+             "vehicle": _label(get["vehicle"], "embedded:" + _core.default_vehicle_name()),
+             "cycle": _label(get["cycle"], "embedded:" + _core.default_cycle_name()),
+             "payload_fraction": pf, "passengers": pax, "model": model}
+    by_key = dict(overrides)
+    for k in OVERRIDE_KEYS:
+        given[k] = by_key.get(k)
+    return vehicle, cycle, pf, pax, model, overrides, run_id, given
+
+
 def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> list[_Spec]:
     """The runs as specs. `field_of(i, key)` names a field in errors (default `runs[i].key`);
-    relative paths resolve against `base_dir` when given."""
+    relative paths resolve against `base_dir` when given. A row object given several times (a
+    list such as [run] * n) is checked once; its specs share the parsed values."""
     field_of = field_of or (lambda i, key: f"runs[{i}].{key}" if key else f"runs[{i}]")
     if isinstance(runs, pd.DataFrame):
         rows = runs.to_dict("records")
@@ -117,54 +178,18 @@ def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> 
     else:
         rows = list(runs)
     specs = []
+    parsed_by_row: dict = {}  # id(row) -> parsed; `rows` keeps every row alive, so ids are not reused
     for i, row in enumerate(rows):
-        if not isinstance(row, Mapping):
-            _error(field_of(i, ""), f"must be a mapping of run keys, got {type(row).__name__}")
-        unknown = [k for k in row if k not in RUN_KEYS]
-        if unknown:
-            _error(field_of(i, str(unknown[0])), "unknown run key; known: " + ", ".join(RUN_KEYS))
-        get = {k: (None if _missing(row.get(k)) else row.get(k)) for k in RUN_KEYS}
-        vehicle = get["vehicle"]
-        if vehicle is not None and not isinstance(vehicle, (str, os.PathLike, Mapping)):
-            _error(field_of(i, "vehicle"), f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
-        if isinstance(vehicle, (str, os.PathLike)) and not is_json_text(vehicle):
-            vehicle = _resolve(vehicle, base_dir)
-        cycle = get["cycle"]
-        if cycle is not None and not isinstance(cycle, (str, os.PathLike, Mapping, pd.DataFrame)):
-            _error(field_of(i, "cycle"), f"must be a path, a DataFrame or a dict, got {type(cycle).__name__}")
-        if isinstance(cycle, (str, os.PathLike)):
-            cycle = _resolve(cycle, base_dir)
-        pf = None if get["payload_fraction"] is None else _number(get["payload_fraction"], field_of(i, "payload_fraction"))
-        pax = None if get["passengers"] is None else _number(get["passengers"], field_of(i, "passengers"))
-        if pax is not None and float(pax).is_integer():  # the range is checked per run (hes::check_loading)
-            pax = int(pax)
-        elif pax is not None:  # not a whole number: a malformed run, refused up front with the rule's own reason
-            try:
-                _core.check_loading(None, pax)
-            except _core.InputError as e:
-                _error(field_of(i, "passengers"), e.reason)
-        model = "paper" if get["model"] is None else get["model"]
-        if not isinstance(model, str):
-            _error(field_of(i, "model"), f"must be a preset name, got {type(model).__name__}")
-        model = model.strip()
-        overrides = tuple((k, _number(get[k], field_of(i, k))) for k in OVERRIDE_KEYS if get[k] is not None)
-        run_id = str(i) if get["run_id"] is None else str(get["run_id"])
-
-        def label(value, fallback):
-            if value is None:
-                return fallback
-            if isinstance(value, (str, os.PathLike)):
-                text = os.fspath(value)
-                return "python:json" if is_json_text(value) else text
-            return "python:" + ("dataframe" if isinstance(value, pd.DataFrame) else "dict")
-
-        given = {"run_id": run_id,
-                 "vehicle": label(get["vehicle"], "embedded:" + _core.default_vehicle_name()),
-                 "cycle": label(get["cycle"], "embedded:" + _core.default_cycle_name()),
-                 "payload_fraction": pf, "passengers": pax, "model": model}
-        for k in OVERRIDE_KEYS:
-            given[k] = dict(overrides).get(k)
-        specs.append(_Spec(i, run_id, vehicle, cycle, pf, pax, model, overrides, given))
+        parsed = parsed_by_row.get(id(row))
+        if parsed is None:
+            parsed = parsed_by_row[id(row)] = _parse_row(i, row, base_dir, field_of)
+        vehicle, cycle, pf, pax, model, overrides, run_id, template = parsed
+        run_id = str(i) if run_id is None else run_id
+        given = template.copy()
+        given["run_id"] = run_id
+        spec = _Spec(i, run_id, vehicle, cycle, pf, pax, model, overrides, given)
+        spec.parsed = parsed
+        specs.append(spec)
     return specs
 
 
@@ -398,6 +423,10 @@ def _table_summaries(vehicle, cycles: list, variants: list) -> list:
     columns, table, warnings = vehicle.summary_table(cycles, variants, 1, False, True)
     columns = tuple(columns)
     texts = (vehicle.vehicle_name, vehicle.fuel)
+    first = cycles[0]
+    if all(c is first for c in cycles):  # one cycle object (a batch's group): one layout, no per-run lookup
+        names, index = _layout(columns, tuple(first.phase_names))
+        return [(names, numbers, texts, w) for numbers, w in zip(table[:, index], warnings)]
     layouts = {}
     per_run = []
     for i in range(table.shape[0]):
@@ -635,10 +664,22 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
     payloads: dict = {}
     run_keys: dict = {}  # the same spec, the same key: hashed once
     tasks = []
+    # Specs of one row object (normalise_runs) resolve alike: done once, by id of the parsed row.
+    resolved: dict = {}  # id(spec.parsed) -> (error or None, vehicle sha, cycle sha, run_key, model, variant)
     for spec in specs:
         row = dict(spec.given)
         row.update(status=None, error=None, warnings=None, run_key=None, vehicle_sha256=None, cycle_sha256=None)
         rows.append(row)
+        known = resolved.get(id(spec.parsed)) if spec.parsed is not None else None
+        if known is not None:
+            error, vsha, csha, key, model, variant = known
+            row["vehicle_sha256"], row["cycle_sha256"] = vsha, csha
+            if error is not None:
+                row.update(status="error", error=error)
+                continue
+            row["run_key"] = key
+            tasks.append((spec.index, vsha, model, csha, variant))
+            continue
         try:
             base = inputs.vehicle(spec.vehicle)
             if isinstance(base, Exception):
@@ -655,6 +696,8 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
             _core.check_loading(spec.payload_fraction, spec.passengers)
         except _core.InputError as e:
             row.update(status="error", error=_one_line(e))
+            if spec.parsed is not None:
+                resolved[id(spec.parsed)] = (row["error"], row["vehicle_sha256"], row["cycle_sha256"], None, None, None)
             continue
         texts[base[2]] = base
         payloads[record[2]] = (payload, record)
@@ -669,6 +712,8 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
         if spec.passengers is not None:
             variant["passengers"] = spec.passengers
         tasks.append((spec.index, base[2], spec.model, record[2], variant))
+        if spec.parsed is not None:  # the variant dict is shared by these runs' tasks; nothing writes to it
+            resolved[id(spec.parsed)] = (None, base[2], record[2], key, spec.model, variant)
 
     reused = 0
     if store is not None:

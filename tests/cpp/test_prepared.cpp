@@ -2,6 +2,7 @@
 // serial runs bit for bit; a variant equals the same change made in the vehicle file.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -155,4 +156,38 @@ TEST(Prepared, SummaryTableHoldsTheNumbersOfTheSummaryDocuments) {
     EXPECT_TRUE(std::isnan(at(1, "co2_g_per_tkm")));
     EXPECT_TRUE(std::isnan(at(1, in.cycle.phase_names[0] + ".co2_g_per_km")));  // the flat cycle has no phases
     EXPECT_EQ(at(1, "steps"), 3);
+}
+
+// The table's per-run work runs on the pool's threads, a repeated variant is prepared once per
+// thread, a cycle's own facts once per distinct cycle: none of it may change a number or a
+// warning. Two threads against one, and each row's warnings against run_warnings of that run.
+TEST(Prepared, SummaryTableOnThreadsEqualsSerialWithRepeatedVariantsAndCycles) {
+    Inputs in;
+    const auto p = hes::prepare(in.vehicle, {});
+    const hes::Cycle rest = hes::parse_cycle_csv("time_s,speed_kmh\n0,0\n1,0\n2,0\n");  // never moves: a warning
+    hes::Variant light, heavy;
+    light.payload_fraction = 0.1;
+    heavy.payload_fraction = 0.9;
+    heavy.final_drive_ratio = 3.0;
+    const std::vector<hes::Variant> variants{light, light, heavy, heavy, light, heavy};
+    const std::vector<const hes::Cycle*> cycles{&in.cycle, &in.cycle, &rest, &in.cycle, &rest, &rest};
+    const hes::SummaryTable two = hes::summary_table_many(*p, cycles, variants, 2, false, true);
+    const hes::SummaryTable one = hes::summary_table_many(*p, cycles, variants, 1, false, true);
+    ASSERT_EQ(two.columns, one.columns);
+    ASSERT_EQ(two.values.size(), one.values.size());
+    EXPECT_EQ(std::memcmp(two.values.data(), one.values.data(), one.values.size() * sizeof(double)), 0);
+    ASSERT_EQ(two.warnings.size(), variants.size());
+    for (std::size_t i = 0; i < variants.size(); ++i) {
+        EXPECT_EQ(two.warnings[i], one.warnings[i]) << i;
+        const hes::Result r = hes::simulate(*hes::prepare(*p, variants[i]), *cycles[i], false);
+        EXPECT_EQ(two.warnings[i], hes::run_warnings(hes::apply_variant(in.vehicle, variants[i]), *cycles[i], r)) << i;
+        const std::size_t k = two.columns.size();
+        const std::size_t co2 = static_cast<std::size_t>(
+            std::find(two.columns.begin(), two.columns.end(), "co2_g_per_km") - two.columns.begin());
+        ASSERT_LT(co2, k);
+        if (r.total.distance_km > 0) EXPECT_EQ(two.values[i * k + co2], r.total.co2_g / r.total.distance_km) << i;
+        else EXPECT_TRUE(std::isnan(two.values[i * k + co2])) << i;
+        EXPECT_EQ(two.values[i * k + k - 2], r.mass_kg) << i;  // mass_kg: the variant's loading
+    }
+    EXPECT_FALSE(two.warnings[2].empty());  // the cycle at rest warns
 }

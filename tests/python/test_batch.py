@@ -461,3 +461,17 @@ def test_hes_batch_prints_warnings_and_strict_exits_2(hes_command, data_dir, tmp
     assert len(lines) == 1 and lines[0].startswith("hes batch: run gear: cycle.gear: ") and lines[0].endswith("[strict]")
     csv = pd.read_csv(out / "results.csv")
     assert csv["status"].tolist() == ["ok", "error"] and pd.isna(csv["warnings"][1])
+
+
+def test_a_row_object_given_several_times_gives_the_rows_of_distinct_equal_rows():
+    # hes.batch checks and resolves a row object once however often it is given ([run] * n);
+    # the rows (run ids, errors, keys, numbers) must be those of distinct, equal rows.
+    bad, ok = {"payload_fraction": 2}, {"payload_fraction": 0.3}
+    shared = hes.batch([bad, ok, bad, ok, {}], workers=2, progress=False)
+    distinct = hes.batch([{"payload_fraction": 2}, {"payload_fraction": 0.3}, {"payload_fraction": 2},
+                          {"payload_fraction": 0.3}, {}], workers=1, progress=False)
+    pd.testing.assert_frame_equal(shared, distinct)
+    assert list(shared["run_id"]) == ["0", "1", "2", "3", "4"]
+    assert list(shared["status"]) == ["error", "ok", "error", "ok", "ok"]
+    assert shared["error"][2] == "payload_fraction: must lie in [0, 1], got 2"
+    assert shared["co2_g_per_km"][1] == shared["co2_g_per_km"][3] != shared["co2_g_per_km"][4]

@@ -48,8 +48,7 @@ def write_atomic(path, write: Callable[[str], object], *, sync: bool | None = No
     Any failure (a full disk, a file-size limit, a read-only folder) removes the temporary and
     raises OutputError naming `path`; the older `path`, if any, is untouched."""
     path = os.fspath(path)
-    folder, name = os.path.split(path)
-    tmp = os.path.join(folder, f".{name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    tmp = _temporary(path)
     if sync is None:
         sync = SYNC
     try:
@@ -69,12 +68,101 @@ def write_atomic(path, write: Callable[[str], object], *, sync: bool | None = No
 
 def write_text_atomic(path, text: str, *, sync: bool | None = None) -> None:
     """write_atomic for text (UTF-8)."""
+    write_atomic(path, text_writer(text), sync=sync)
+
+
+def fsync_folder(folder) -> None:
+    """Makes the renames in `folder` durable (a crash after the run keeps the new names)."""
+    try:
+        fd = os.open(folder or ".", os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _temporary(path: str) -> str:
+    folder, name = os.path.split(path)
+    return os.path.join(folder, f".{name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+
+
+def write_all(items, *, stale=(), sync: bool | None = None) -> list:
+    """A result of several files, all or nothing (docs/robustness.md rule 3): `items` are
+    (path, write) pairs in rename order, the detail tables first and the summary that describes
+    them last. Every file is first written to its temporary (`write(tmp)`, then fsync'ed); only
+    when all are written are the `stale` files (older outputs this result does not write, e.g. a
+    step table under --no-steps) removed and the temporaries renamed in order, and the folders
+    fsync'ed. A failed write removes every temporary and raises OutputError naming the file, so
+    the folder keeps its older content untouched. Returns the paths written."""
+    if sync is None:
+        sync = SYNC
+    staged = []  # (tmp, path)
+    made = []    # folders this call created, removed again on failure
+    try:
+        for path, write in items:
+            path = os.fspath(path)
+            tmp = _temporary(path)
+            try:
+                _make_folders(os.path.dirname(path), made)
+                staged.append((tmp, path))
+                write(tmp)
+                if sync:
+                    fsync_path(tmp)
+            except BaseException as e:
+                if isinstance(e, OSError) and not isinstance(e, _core.OutputError):
+                    raise _output_error(path, e) from None
+                raise
+        for path in stale:
+            remove_stale(path)
+        done = 0
+        for tmp, path in staged:
+            try:
+                os.replace(tmp, path)
+            except OSError as e:
+                raise _output_error(path, e) from None
+            done += 1
+    except BaseException:
+        for tmp, _ in staged:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        for folder in reversed(made):
+            try:
+                os.rmdir(folder)
+            except OSError:
+                pass
+        raise
+    if sync:
+        for folder in dict.fromkeys(os.path.dirname(path) for _, path in staged):
+            fsync_folder(folder)
+    return [path for _, path in staged]
+
+
+def _make_folders(folder: str, made: list) -> None:
+    """os.makedirs, remembering each folder it creates (outermost first)."""
+    missing = []
+    while folder and not os.path.isdir(folder):
+        missing.append(folder)
+        folder = os.path.dirname(folder)
+    for f in reversed(missing):
+        os.mkdir(f)
+        made.append(f)
+
+
+def text_writer(text: str) -> Callable[[str], None]:
+    """A `write(tmp)` for write_all / write_atomic: the text as UTF-8, written, flushed and closed
+    with every step checked (a short write raises)."""
     def write(tmp):
         with open(tmp, "w", encoding="utf-8") as f:
             f.write(text)
             f.flush()
 
-    write_atomic(path, write, sync=sync)
+    return write
 
 
 def remove_stale(path) -> None:

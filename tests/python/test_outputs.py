@@ -162,3 +162,151 @@ def _umask():
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+# --- the VECTO commands: all or nothing (hes.outputs.write_all) -----------------------------------
+
+def fail_at_file(monkeypatch, n):
+    """The n-th file a writer finishes (counted by its fsync) fails with a full disk, after its
+    bytes went to the temporary: a failure part-way through a result."""
+    calls = []
+    real = outputs.fsync_path
+
+    def fsync(path):
+        calls.append(path)
+        if len(calls) == n:
+            raise OSError(28, "No space left on device")
+        real(path)
+
+    monkeypatch.setattr(outputs, "SYNC", True)
+    monkeypatch.setattr(outputs, "fsync_path", fsync)
+    return calls
+
+
+def no_temporaries(folder):
+    return [p for p in files_under(folder) if p.endswith(".tmp")] == []
+
+
+@pytest.mark.parametrize("failing", [1, 3, 5])  # the first step table; summary.parquet; run.json (the last)
+def test_vecto_run_failure_part_way_leaves_the_older_result_untouched(monkeypatch, tmp_path, failing):
+    from hes.vecto import run as vrun
+
+    job = engineering_job(tmp_path / "job")
+    out = tmp_path / "out"
+    vrun.run_job(job, out=out, workers=1)
+    before = files_under(out)
+    assert sorted(before) == ["run.json", "steps/b.csv", "steps/city_a.csv", "summary.csv", "summary.parquet"]
+    newer = vrun.run_job(job, shift_strategy="hes", workers=1)  # another result than the first run
+    fail_at_file(monkeypatch, failing)
+    with pytest.raises(hes._core.OutputError) as e:
+        vrun.write_outputs(newer, out)
+    text = str(e.value)
+    assert text.startswith(f'cannot write "{out}/') and text.endswith('" (No space left on device)') and ".tmp" not in text
+    assert files_under(out) == before and no_temporaries(out)
+    monkeypatch.undo()
+    vrun.write_outputs(newer, out)  # the same write, when the disk does not fail, changes the folder
+    assert files_under(out) != before
+
+
+def test_vecto_run_no_steps_failure_keeps_the_older_step_tables(monkeypatch, tmp_path):
+    from hes.vecto import run as vrun
+
+    job = engineering_job(tmp_path / "job")
+    out = tmp_path / "out"
+    vrun.run_job(job, out=out, workers=1)
+    before = files_under(out)
+    summary_only = vrun.run_job(job, record_steps=False, workers=1)
+    fail_at_file(monkeypatch, 3)  # run.json: the stale tables must not be gone before every file is written
+    with pytest.raises(hes._core.OutputError):
+        vrun.write_outputs(summary_only, out)
+    assert files_under(out) == before
+
+
+def test_vecto_run_into_a_new_folder_that_fails_leaves_no_folder_behind(monkeypatch, tmp_path):
+    from hes.vecto import run as vrun
+
+    job = engineering_job(tmp_path / "job")
+    done = vrun.run_job(job, workers=1)
+    fail_at_file(monkeypatch, 2)
+    with pytest.raises(hes._core.OutputError):
+        vrun.write_outputs(done, tmp_path / "out")
+    assert not (tmp_path / "out" / "steps").exists() and files_under(tmp_path / "out") == {}
+
+
+def test_mission_compare_report_is_written_all_or_nothing(monkeypatch, tmp_path):
+    from hes.vecto import mission_compare
+    from hes.vecto import run as vrun
+
+    job = engineering_job(tmp_path / "job")
+    job_run = vrun.run_job(job, workers=1)
+    comparison = mission_compare.MissionComparison(job.name, "x.vsum", "3.0.1", [], [], [], job_run)
+    out = tmp_path / "out"
+    written = mission_compare.write_report(comparison, out)
+    before = files_under(out)
+    assert sorted(before) == ["missions_comparison.csv", "missions_comparison.json", "missions_comparison.md", "run.json",
+                              "steps/b.csv", "steps/city_a.csv", "summary.csv", "summary.parquet"]
+    assert sorted(os.path.relpath(p, out) for p in written) == sorted(before)
+    for failing in range(1, 9):  # whichever of the 8 files fails, the folder keeps its older content
+        (tmp_path / "job" / "b.vdri").touch()
+        newer = vrun.run_job(job, shift_strategy="hes", workers=1)
+        fail_at_file(monkeypatch, failing)
+        with pytest.raises(hes._core.OutputError):
+            mission_compare.write_report(mission_compare.MissionComparison(job.name, "y.vsum", "3.0.1", [], [], [], newer), out)
+        assert files_under(out) == before and no_temporaries(out), failing
+        monkeypatch.undo()
+
+
+def test_vmod_compare_report_is_written_all_or_nothing_and_never_over_an_input(monkeypatch, tmp_path):
+    from hes.vecto import compare
+
+    out = tmp_path / "out"
+    compare.write_report(compare.Comparison("a.vecto", "3.0.1", [], []), out, plots=False)
+    before = files_under(out)
+    assert sorted(before) == ["comparison.json", "comparison.md"]
+    fail_at_file(monkeypatch, 2)  # comparison.md, after comparison.json's temporary was written
+    with pytest.raises(hes._core.OutputError) as e:
+        compare.write_report(compare.Comparison("b.vecto", "2.2", [], []), out, plots=False)
+    assert str(e.value) == f'cannot write "{out / "comparison.md"}" (No space left on device)'
+    assert files_under(out) == before and no_temporaries(out)
+    monkeypatch.undo()
+    # A job whose vehicle file is called comparison.json, with --out in its folder: refused, nothing written.
+    vehicle = tmp_path / "job" / "comparison.json"
+    vehicle.parent.mkdir()
+    vehicle.write_text("{}")
+    with pytest.raises(hes.InputError) as e:
+        compare.write_report(compare.Comparison("c.vecto", "3.0.1", [], [], [str(vehicle)]), vehicle.parent, plots=False)
+    assert e.value.field == "--out" and "is an input of this run" in e.value.reason
+    assert files_under(vehicle.parent) == {"comparison.json": b"{}"}
+
+
+def test_vecto_import_failure_part_way_leaves_the_older_files(monkeypatch, tmp_path, hes_command):
+    from test_vecto_bad_input import DECLARATION
+    from test_vecto_files import small_job
+
+    if not DECLARATION.is_dir():
+        pytest.skip(f"VECTO declaration folder not found at {DECLARATION}")
+    from hes.vecto import load_job, write_imported
+
+    job = small_job(tmp_path / "job")
+    out = tmp_path / "out"
+    runs = load_job(job, DECLARATION)
+    assert len(runs) >= 4
+    write_imported(runs, out)
+    before = files_under(out)
+    assert len(before) == len(runs)
+    for r in runs:  # other files than the first import
+        r.vehicle["name"] += " (second import)"
+    fail_at_file(monkeypatch, len(runs) - 1)  # the files before it are written to their temporaries
+    with pytest.raises(hes._core.OutputError):
+        write_imported(runs, out)
+    assert files_under(out) == before and no_temporaries(out)
+    monkeypatch.undo()
+    # The command line under a file-size limit of 5 KiB, which the first files fit and the last
+    # not (written file by file, the last would be left truncated): exit 4, one line, the older
+    # files kept as they were.
+    sizes = sorted(len(b) for b in before.values())
+    assert sizes[0] <= 5120 < sizes[-1], sizes
+    os.unlink(out / sorted(before)[0])
+    before = files_under(out)
+    exit_4_one_line(run(hes_command, "vecto", "import", job, "--declaration", DECLARATION, "--out", out, limit_kb=5))
+    assert files_under(out) == before

@@ -292,6 +292,7 @@ class Comparison:
     vecto_version: str
     runs: list
     excluded: list = field(default_factory=list)  # {"job", "cycle", "loading_kg", "reason"} per VECTO run not compared
+    inputs: list = field(default_factory=list, repr=False)  # every file read (job, components, .vsum, .vmod)
 
     @property
     def configurations(self) -> list:
@@ -547,12 +548,14 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
             result.gear_agreement_percent[c] = gear_agreement_percent(steps, run_cycle)
             result.steps[c] = steps
         compared.append(result)
-    return Comparison(job_path.name, "2.2" if version_22 else "3.0.1", compared, excluded)
+    inputs = [p for r in runs.values() for p in r.sources] + [vsum] + [v for _, _, v, _, _ in todo]
+    return Comparison(job_path.name, "2.2" if version_22 else "3.0.1", compared, excluded, list(dict.fromkeys(map(str, inputs))))
 
 
 
-def plot(comparison: Comparison, out_dir) -> list[Path]:
-    """Per run, like the paper's Fig. 13 and 14: engine power and cumulative fuel over time."""
+def _plot_items(comparison: Comparison, out: Path) -> list:
+    """Per run, like the paper's Fig. 13 and 14: engine power and cumulative fuel over time, as
+    (path, write) pairs for hes.outputs.write_all (each figure drawn into the file it is given)."""
     try:
         import matplotlib
     except ImportError:
@@ -560,41 +563,64 @@ def plot(comparison: Comparison, out_dir) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = files.check_out_dir(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    for r in comparison.runs:
+    def draw(r, tmp):
         vmod = r.vmod
         t = _column(vmod, "time", "vmod")
         dt = _column(vmod, "dt", "vmod", required=False)
         dt = np.ones_like(t) if dt is None else dt
         fig, (ax_p, ax_f) = plt.subplots(2, 1, figsize=(11, 7), sharex=True)
-        ax_p.plot(t, _column(vmod, "Pe_eng", "vmod"), lw=0.6, color="k", label=f"VECTO {comparison.vecto_version}")
-        ax_f.plot(t, np.cumsum(_column(vmod, "FC-Map", "vmod") * dt / 3600.0) / 1000, color="k", label="VECTO (FC-Map)")
-        for c, steps in r.steps.items():
-            mid = steps["time_s"] - steps["step_duration_s"] / 2
-            ax_p.plot(mid, steps["engine_kw"], lw=0.5, alpha=0.8, label=c)
-            ax_f.plot(mid, np.cumsum(steps["fuel_map_rate_g_per_s"] * steps["step_duration_s"]) / 1000, label=c)
-        ax_p.set_ylabel("engine power [kW]")
-        ax_f.set_ylabel("cumulative fuel [kg]")
-        ax_f.set_xlabel("time [s]")
-        ax_p.legend(loc="upper right", fontsize=7)
-        ax_f.legend(loc="upper left", fontsize=7)
-        ax_p.set_title(f"{comparison.job}: {r.mission}, {r.loading} loading ({r.mass_kg:.0f} kg)")
-        path = out / f"{r.mission}_{r.loading}.png"
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
-    return written
+        try:
+            ax_p.plot(t, _column(vmod, "Pe_eng", "vmod"), lw=0.6, color="k", label=f"VECTO {comparison.vecto_version}")
+            ax_f.plot(t, np.cumsum(_column(vmod, "FC-Map", "vmod") * dt / 3600.0) / 1000, color="k", label="VECTO (FC-Map)")
+            for c, steps in r.steps.items():
+                mid = steps["time_s"] - steps["step_duration_s"] / 2
+                ax_p.plot(mid, steps["engine_kw"], lw=0.5, alpha=0.8, label=c)
+                ax_f.plot(mid, np.cumsum(steps["fuel_map_rate_g_per_s"] * steps["step_duration_s"]) / 1000, label=c)
+            ax_p.set_ylabel("engine power [kW]")
+            ax_f.set_ylabel("cumulative fuel [kg]")
+            ax_f.set_xlabel("time [s]")
+            ax_p.legend(loc="upper right", fontsize=7)
+            ax_f.legend(loc="upper left", fontsize=7)
+            ax_p.set_title(f"{comparison.job}: {r.mission}, {r.loading} loading ({r.mass_kg:.0f} kg)")
+            fig.tight_layout()
+            with open(tmp, "wb") as f:
+                fig.savefig(f, dpi=110, format="png")
+                f.flush()
+        finally:
+            plt.close(fig)
+
+    return [(out / f"{r.mission}_{r.loading}.png", lambda tmp, r=r: draw(r, tmp)) for r in comparison.runs]
+
+
+def plot(comparison: Comparison, out_dir) -> list[Path]:
+    """Per run, like the paper's Fig. 13 and 14: engine power and cumulative fuel over time,
+    written all or nothing (hes.outputs.write_all)."""
+    from ..outputs import write_all
+
+    out = files.check_out_dir(out_dir)
+    items = _plot_items(comparison, out)
+    _check_not_inputs(comparison, [p for p, _ in items])
+    write_all(items)
+    return [p for p, _ in items]
+
+
+def _check_not_inputs(comparison: Comparison, paths) -> None:
+    for path in paths:
+        files.check_not_input(path, comparison.inputs)
 
 
 def write_report(comparison: Comparison, out_dir, plots: bool = True) -> list[Path]:
+    """comparison.md, comparison.json and (plots) one figure per run, all or nothing
+    (docs/robustness.md rule 3): every file to a temporary first (checked write, flush, fsync),
+    then renamed, the figures first and comparison.json and comparison.md last. A failed write
+    (OutputError, exit 4) leaves the folder as it was; an output that would replace an input
+    (the job's files, the .vsum, a .vmod) is refused before anything is written."""
+    from ..outputs import text_writer, write_all
+
     out = files.check_out_dir(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "comparison.md").write_text(comparison.table())
-    (out / "comparison.json").write_text(json.dumps(comparison.to_dict(), indent=1) + "\n")
-    written = [out / "comparison.md", out / "comparison.json"]
-    if plots:
-        written += plot(comparison, out)
-    return written
+    items = _plot_items(comparison, out) if plots else []
+    items += [(out / "comparison.json", text_writer(json.dumps(comparison.to_dict(), indent=1) + "\n")),
+              (out / "comparison.md", text_writer(comparison.table()))]
+    _check_not_inputs(comparison, [p for p, _ in items])
+    write_all(items)
+    return [out / "comparison.md", out / "comparison.json"] + [p for p, _ in items[:-2]]

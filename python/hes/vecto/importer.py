@@ -309,7 +309,8 @@ def _retarder(retarder) -> dict:
 
 
 def write_imported(runs: list[ImportedRun], out_dir) -> list[Path]:
-    """Writes <out>/<mission>_<loading>.json for each run; each file is validated by the core."""
+    """Writes <out>/<mission>_<loading>.json for each run; each file is validated by the core
+    before any is written, and the set is written all or nothing (hes.outputs.write_all)."""
     out = files.check_out_dir(out_dir)
     inputs = [p for run in runs for p in run.sources]
     texts = []
@@ -318,7 +319,9 @@ def write_imported(runs: list[ImportedRun], out_dir) -> list[Path]:
         _core.load_vehicle_json(text)  # the core's validation, before anything is written
         files.check_not_input(out / f"{run.name}.json", inputs)
         texts.append((out / f"{run.name}.json", text))
-    out.mkdir(parents=True, exist_ok=True)
-    for path, text in texts:
-        path.write_text(text)
+    # All or nothing (docs/robustness.md rule 3): every file to a temporary first (checked write,
+    # flush, fsync), renamed only when all are written; a failed write leaves the folder as it was.
+    from ..outputs import text_writer, write_all
+
+    write_all([(path, text_writer(text)) for path, text in texts])
     return [path for path, _ in texts]

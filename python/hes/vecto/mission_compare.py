@@ -261,16 +261,21 @@ def compare_missions(job_path, results_dir, declaration_dir=None, *, shift_strat
 
 
 def write_report(comparison: MissionComparison, out_dir) -> list:
+    """The comparison and (with steps) the job run's outputs, all or nothing (docs/robustness.md
+    rule 3): every file to a temporary first, then renamed, the job run's step tables and summary
+    first and the comparison that describes them last. A failed write leaves the folder as it was."""
+    from ..outputs import text_writer, write_all
+
     out = files.check_out_dir(out_dir)
-    paths = [out / n for n in ("missions_comparison.md", "missions_comparison.csv", "missions_comparison.json")]
+    paths = [out / n for n in ("missions_comparison.csv", "missions_comparison.json", "missions_comparison.md")]
+    items, stale, written = [], [], []
     if comparison.job_run is not None:
         for p in paths:
             files.check_not_input(p, comparison.job_run.plan.inputs)
-    out.mkdir(parents=True, exist_ok=True)
-    job_runs.write_atomic(paths[0], lambda p: Path(p).write_text(comparison.table()))
-    job_runs.write_atomic(paths[1], lambda p: comparison.frame().to_csv(p, index=False, float_format="%.10g"))
-    job_runs.write_atomic(paths[2], lambda p: Path(p).write_text(json.dumps(comparison.to_dict(), indent=1) + "\n"))
-    written = list(paths)
-    if comparison.job_run is not None:
-        written += job_runs.write_outputs(comparison.job_run, out)
-    return written
+        job_runs._check_outputs(comparison.job_run.plan, out, bool(comparison.job_run.steps))
+        items, stale, written = job_runs.output_items(comparison.job_run, out)
+    items = items + [(paths[0], lambda p: comparison.frame().to_csv(p, index=False, float_format="%.10g")),
+                     (paths[1], text_writer(json.dumps(comparison.to_dict(), indent=1) + "\n")),
+                     (paths[2], text_writer(comparison.table()))]
+    write_all(items, stale=stale)
+    return [paths[2], paths[0], paths[1]] + written

@@ -505,17 +505,6 @@ def _check_outputs(plan: JobPlan, out, record_steps) -> None:
         files.check_not_input(path, plan.inputs)
 
 
-def write_atomic(path: Path, write) -> None:
-    """`write(tmp_path)` into a temporary file beside `path`, fsync'ed, then renamed over it: a
-    reader never sees a half-written file, and a failed write (OutputError) leaves the old one
-    (hes.outputs.write_atomic)."""
-    from ..outputs import write_atomic as _write_atomic
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    _write_atomic(path, write)
-
-
 def _pyarrow_available() -> bool:
     try:
         import pyarrow  # noqa: F401
@@ -525,33 +514,41 @@ def _pyarrow_available() -> bool:
     return True
 
 
-def write_outputs(job_run: JobRun, out_dir) -> list:
-    out = files.check_out_dir(out_dir)
+def output_items(job_run: JobRun, out: Path):
+    """The job's outputs for hes.outputs.write_all: (items in rename order, stale files to remove,
+    the paths as run.json lists them). The step tables first, summary.parquet and summary.csv
+    after them, run.json (which lists the outputs) last."""
+    from ..outputs import text_writer
+
     record_steps = bool(job_run.steps)
-    _check_outputs(job_run.plan, out, record_steps)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
     summary = job_run.summary
-    # The step tables first, the summaries after them, run.json (which lists the outputs) last: a
-    # summary never sits beside a missing or older step table (docs/robustness.md rule 3).
-    step_paths = []
+    items, step_paths = [], []
     for name, steps in job_run.steps.items():
         path = out / "steps" / f"{name}.csv"
-        write_atomic(path, lambda p, s=steps: s.to_csv(p, index=False, float_format="%.10g"))
+        items.append((path, lambda p, s=steps: s.to_csv(p, index=False, float_format="%.10g")))
         step_paths.append(path)
-    if not record_steps:  # an older run's step tables of these runs must not sit beside the new summary
-        from ..outputs import remove_stale
-
-        for r in job_run.plan.runs:
-            remove_stale(out / "steps" / f"{r.name}.csv")
+    # Under --no-steps an older run's step tables of these runs must not sit beside the new summary.
+    stale = [] if record_steps else [out / "steps" / f"{r.name}.csv" for r in job_run.plan.runs]
+    summaries = [(out / "summary.csv", lambda p: summary.to_csv(p, index=False, float_format="%.10g"))]
     if _pyarrow_available():
-        write_atomic(out / "summary.parquet", lambda p: summary.to_parquet(p, index=False))
-        written.append(out / "summary.parquet")
-    write_atomic(out / "summary.csv", lambda p: summary.to_csv(p, index=False, float_format="%.10g"))
-    written = [out / "summary.csv"] + written + step_paths
-    document = dict(job_run.document, outputs=[str(p.relative_to(out)) for p in written] + ["run.json"])
-    write_atomic(out / "run.json", lambda p: Path(p).write_text(json.dumps(document, indent=1, default=str) + "\n"))
-    written.append(out / "run.json")
+        summaries.append((out / "summary.parquet", lambda p: summary.to_parquet(p, index=False)))
+    written = [p for p, _ in summaries] + step_paths + [out / "run.json"]
+    document = dict(job_run.document, outputs=[str(p.relative_to(out)) for p in written])
+    text = json.dumps(document, indent=1, default=str) + "\n"
+    items += list(reversed(summaries)) + [(out / "run.json", text_writer(text))]
+    return items, stale, written
+
+
+def write_outputs(job_run: JobRun, out_dir) -> list:
+    """Every output of the job, all or nothing (docs/robustness.md rule 3): each file is written to
+    a temporary beside it (checked write, flush, fsync) and only when all are written are they
+    renamed (output_items' order). A failed write (OutputError, exit 4) leaves the folder as it was."""
+    from ..outputs import write_all
+
+    out = files.check_out_dir(out_dir)
+    _check_outputs(job_run.plan, out, bool(job_run.steps))
+    items, stale, written = output_items(job_run, out)
+    write_all(items, stale=stale)
     return written
 
 

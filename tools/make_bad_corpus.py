@@ -110,6 +110,11 @@ CASES: dict[str, bytes] = {
     "description__nested_array.json": vehicle(put(["description"], [[1, 2], ["x"]])),
     "name__newline.json": vehicle(put(["name"], "two\nlines")),
     "source__a_number.json": vehicle(put(["source"], 3)),
+    # Valid UTF-8 that breaks a line or reorders the text where it is shown (helper adv9's retry)
+    "name__line_separator.json": vehicle(put(["name"], "two\u2028lines")),
+    "name__c1_next_line.json": vehicle(put(["name"], "two\u0085lines")),
+    "name__bidi_override.json": vehicle(put(["name"], "\u202etruck")),
+    "description__paragraph_separator.json": vehicle(put(["description"], "one\u2029two")),
     # The file as a whole (rules 6 and 7)
     "vehicle file__duplicated_key.json": VALID.replace('"curb_mass_kg"', '"curb_mass_kg": 1, "curb_mass_kg"', 1).encode(),
     "vehicle file__number_beyond_a_double.json": VALID.replace('"curb_mass_kg": 6000', '"curb_mass_kg": 1e309', 1).encode(),
@@ -141,6 +146,9 @@ CASES: dict[str, bytes] = {
     "cycle.gear__beyond_the_gearbox.csv": cycle("0,0,1\n1,10,9\n2,10,9\n", head="time_s,speed_kmh,gear\n"),
     "cycle.phase__empty_label.csv": cycle("0,0,urban\n1,10,\n", head="time_s,speed_kmh,phase\n"),
     "cycle.phase__control_character.csv": cycle("0,0,ur\x01ban\n1,10,urban\n", head="time_s,speed_kmh,phase\n"),
+    "cycle.phase__line_separator.csv": cycle("0,0,urban\u2028x\n1,10,urban\u2028x\n", head="time_s,speed_kmh,phase\n"),
+    "cycle.phase__bidi_override.csv": cycle("0,0,\u202eurban\n1,10,\u202eurban\n", head="time_s,speed_kmh,phase\n"),
+    "cycle.phase__c1_next_line.csv": cycle("0,0,ur\u0085ban\n1,10,urban\n", head="time_s,speed_kmh,phase\n"),
     "cycle.phase__label_of_200_bytes.csv": cycle("0,0," + "u" * 200 + "\n1,10,urban\n", head="time_s,speed_kmh,phase\n"),
     "cycle file__utf16.csv": "time_s,speed_kmh\n0,0\n1,10\n".encode("utf-16"),
     "cycle file__binary.csv": b"time_s,speed_kmh\n" + bytes(range(256)),

@@ -151,7 +151,7 @@ Cycle build_cycle(const CycleColumns& c, const std::string& source) {
                 if (ch < 0x20 || ch == 0x7F) throw err("phase", "label holds a control character" + row);
             // Labels become summary.json keys: text, one line of valid UTF-8 (a stray byte made the
             // JSON writer fail, exit 3; a fuzz finding).
-            if (printable(p) != p) throw err("phase", "label is not text (a control character or invalid UTF-8: " + printable(p) + ")" + row);
+            if (printable(p) != p) throw err("phase", "label is not text (a control character, a line break or text-direction control, or invalid UTF-8: " + printable(p) + ")" + row);
             int idx = -1;
             for (std::size_t k = 0; k < cy.phase_names.size(); ++k)
                 if (cy.phase_names[k] == p) idx = static_cast<int>(k);

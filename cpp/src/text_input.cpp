@@ -52,11 +52,24 @@ std::string printable(const std::string& text, std::size_t max_bytes) {
         std::string piece;
         const bool control = n == 1 && (c < 0x20 || c == 0x7F);
         const bool c1 = n == 2 && c == 0xC2 && static_cast<unsigned char>(text[i + 1]) < 0xA0;  // U+0080..U+009F
+        const unsigned u = n == 3 ? ((c & 0x0Fu) << 12) | ((static_cast<unsigned char>(text[i + 1]) & 0x3Fu) << 6) |
+                                        (static_cast<unsigned char>(text[i + 2]) & 0x3Fu)
+                                  : 0;
+        // Valid UTF-8 that still breaks the line or turns the text around on a terminal or in a
+        // viewer: the line and paragraph separators U+2028/U+2029 (a line end for Python's
+        // splitlines, JavaScript and many editors) and the bidirectional embeddings, overrides and
+        // isolates U+202A..U+202E, U+2066..U+2069 (which make a message read other than its bytes).
+        const bool breaking = u == 0x2028 || u == 0x2029 || (u >= 0x202A && u <= 0x202E) || (u >= 0x2066 && u <= 0x2069);
         if (n == 0 || control || c1) {
             char buf[8];
             std::snprintf(buf, sizeof buf, "\\x%02X", c);
             piece = buf;
             i += 1;
+        } else if (breaking) {
+            char buf[12];
+            std::snprintf(buf, sizeof buf, "\\u%04X", u);
+            piece = buf;
+            i += n;
         } else {
             piece = text.substr(i, n);
             i += n;

@@ -515,6 +515,11 @@ Vehicle load_vehicle_document(const json& root) {
         if (t.size() > limit) throw InputError(key, "longer than " + number_text(limit) + " bytes (" + number_text(t.size()) + ")");
         for (unsigned char c : t)
             if (c < 0x20 || c == 0x7F) throw InputError(key, "holds a control character (a newline or tab?)");
+        // A C1 control (U+0080..U+009F, e.g. NEL), a line or paragraph separator (U+2028/U+2029) or a
+        // bidirectional override (U+202A..U+202E, U+2066..U+2069): valid UTF-8 that breaks a line or
+        // reorders the text where the name is shown (the summary, a report); printable() escapes them.
+        if (printable(t, t.size() + 1) != t)
+            throw InputError(key, "holds a line break or a text-direction control (" + printable(t, 80) + ")");
     }
     if (root.contains("source") && !root.at("source").is_string() && !root.at("source").is_object())
         throw InputError("source", "must be a string or an object");

@@ -34,11 +34,13 @@ int main(int argc, char** argv) {
     hes::RunRequest rq;
     std::string out_dir;
     bool no_steps = false, quiet = false, strict = false;
-    double payload_fraction = 0, passengers = 0;  // used only when given (hes::check_loading checks them)
+    // As text, read by hes::option_number (the rule hes run applies too), then checked by
+    // hes::check_loading; used only when given.
+    std::string payload_fraction, passengers;
     std::string vehicle_path, cycle_path;
     std::string model = "paper";
     std::vector<std::string> model_options;
-    std::vector<double> whtc_weights;
+    std::vector<std::string> whtc_weights;
     CLI::Option* vehicle_opt = app.add_option("vehicle", vehicle_path, "vehicle file (JSON); default: the embedded generic 6.3 l truck");
     CLI::Option* cycle_opt = app.add_option("--cycle", cycle_path, "cycle file (CSV); default: the embedded demonstration cycle");
     app.add_option("--out", out_dir, "directory for summary.json and steps.csv");
@@ -50,7 +52,7 @@ int main(int argc, char** argv) {
     CLI::Option* shift_opt =
         app.add_option("--shift-strategy", shift_strategy, "the model option shift_strategy: hes (default) or vecto (VECTO's polygons)");
     app.add_option("--option", model_options, "model option KEY=VALUE over the preset (repeatable), e.g. fuel_map=bilinear");
-    std::vector<double> whtc_weights_deprecated;
+    std::vector<std::string> whtc_weights_deprecated;
     app.add_option("--whtc-weights-outside-phases", whtc_weights,
                    "weights urban rural motorway (sum 1) of the engine's WHTC correction factors for steps outside named "
                    "phases (every step with --option whtc=weights); NOT the Table 2 phase weighting (that is hes certify --factors)")
@@ -72,8 +74,8 @@ int main(int argc, char** argv) {
     try {
         if (vehicle_opt->count()) rq.vehicle_path = vehicle_path;  // "" given is refused by hes::run
         if (cycle_opt->count()) rq.cycle_path = cycle_path;
-        if (payload_opt->count()) rq.loading.payload_fraction = payload_fraction;
-        if (passengers_opt->count()) rq.loading.passengers = passengers;
+        if (payload_opt->count()) rq.loading.payload_fraction = hes::option_number(payload_fraction, "payload_fraction");
+        if (passengers_opt->count()) rq.loading.passengers = hes::option_number(passengers, "passengers");
         hes::check_loading(rq.loading);  // before any file is read
         rq.options.record_steps = !no_steps;
         std::vector<std::pair<std::string, std::string>> overrides;
@@ -89,7 +91,9 @@ int main(int argc, char** argv) {
                        "WHTC factors of steps outside named phases; the Table 2 phase weighting is hes certify)\n", stderr);
             if (whtc_weights.empty()) whtc_weights = whtc_weights_deprecated;
         }
-        if (!whtc_weights.empty()) hes::set_whtc_weights(rq.options, whtc_weights[0], whtc_weights[1], whtc_weights[2]);
+        if (!whtc_weights.empty())
+            hes::set_whtc_weights(rq.options, hes::option_number(whtc_weights[0], "whtc_weights"),
+                                  hes::option_number(whtc_weights[1], "whtc_weights"), hes::option_number(whtc_weights[2], "whtc_weights"));
 
         rq.strict = strict;
         const hes::RunOutput out = hes::run(rq);  // with --strict, a warning is an InputError here

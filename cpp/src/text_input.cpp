@@ -1,11 +1,16 @@
 // Text and bytes at the edges (docs/robustness.md, rule 7): messages that are one line of valid
 // UTF-8, input files read with a size limit, text inputs checked to be UTF-8.
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+
+#include <fcntl.h>
+#include <unistd.h>
+#include <cerrno>
 
 #include "hes/error.hpp"
 
@@ -40,6 +45,34 @@ std::string number_text(double x) {
     const bool plain = a == 0 || (a >= 1e-4 && a < 1e15);
     const auto r = plain ? std::to_chars(buf, buf + sizeof buf, x, std::chars_format::fixed) : std::to_chars(buf, buf + sizeof buf, x);
     return std::string(buf, r.ptr);
+}
+
+double option_number(const std::string& text, const std::string& field) {
+    const auto b = text.find_first_not_of(" \t");
+    const std::string s = b == std::string::npos ? "" : text.substr(b, text.find_last_not_of(" \t") - b + 1);
+    std::string word;
+    for (std::size_t i = (!s.empty() && (s[0] == '+' || s[0] == '-')) ? 1 : 0; i < s.size(); ++i)
+        word += static_cast<char>(std::tolower(static_cast<unsigned char>(s[i])));
+    const bool negative = !s.empty() && s[0] == '-';
+    if (word == "nan") return std::nan("");
+    if (word == "inf" || word == "infinity") return negative ? -HUGE_VAL : HUGE_VAL;
+    std::size_t i = 0, n = s.size(), digits = 0;
+    if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+    while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
+    if (i < n && s[i] == '.') {
+        ++i;
+        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
+    }
+    bool ok = digits > 0 && s.size() <= 40;
+    if (ok && i < n && (s[i] == 'e' || s[i] == 'E')) {
+        ++i;
+        if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+        std::size_t e = 0;
+        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++e;
+        ok = e > 0;
+    }
+    if (!ok || i != n) throw InputError(field, "not a decimal number: \"" + text + "\"");
+    return std::strtod(s.c_str(), nullptr);  // beyond a double: +-inf, refused by the field's range
 }
 
 std::string printable(const std::string& text, std::size_t max_bytes) {
@@ -110,19 +143,34 @@ std::string read_input_file(const std::string& path, const std::string& role) {
     const std::string field = role + " file";
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec)) throw InputError(field, "\"" + path + "\" is a directory");
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(field, "cannot open \"" + path + "\"");
+    // Opened without blocking: a named pipe (FIFO) that no program writes to would otherwise block
+    // the open for ever (a hang, not an error). Reading then blocks as usual, so a pipe that is
+    // written (`--cycle /dev/stdin`, `<(cat cycle.csv)`) is read to its end; one without a writer
+    // reads as empty and is refused as such by the parser.
+    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) throw InputError(field, "cannot open \"" + path + "\"");
+    const int flags = ::fcntl(fd, F_GETFL);
+    if (flags >= 0) ::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
     // Read at most one byte more than the limit, so a device that never ends is not read to the end.
     std::string bytes;
     char buf[1 << 16];
-    while (in && bytes.size() <= kMaxInputBytes) {
-        in.read(buf, sizeof buf);
-        bytes.append(buf, static_cast<std::size_t>(in.gcount()));
+    bool failed = false;
+    while (bytes.size() <= kMaxInputBytes) {
+        const ssize_t got = ::read(fd, buf, sizeof buf);
+        if (got < 0) {
+            if (errno == EINTR) continue;
+            if (errno == EAGAIN) break;  // a pipe without a writer that stayed non-blocking
+            failed = true;
+            break;
+        }
+        if (got == 0) break;
+        bytes.append(buf, static_cast<std::size_t>(got));
     }
+    ::close(fd);
     if (bytes.size() > kMaxInputBytes)
         throw InputError(field, "\"" + path + "\" is larger than the input limit of " + std::to_string(kMaxInputBytes >> 20) +
                                     " MiB");
-    if (in.bad()) throw InputError(field, "cannot read \"" + path + "\"");
+    if (failed) throw InputError(field, "cannot read \"" + path + "\"");
     return bytes;
 }
 

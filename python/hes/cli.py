@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 
 from . import _core
@@ -23,19 +24,20 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("vehicle", nargs="?", default=None, help="vehicle file (JSON); default: the embedded generic 6.3 l truck")
     run.add_argument("--cycle", default=None, help="cycle file (CSV, or a VECTO distance-based .vdri); default: the embedded demonstration cycle")
     run.add_argument("--out", default="", help="directory for summary.json and steps.csv")
-    run.add_argument("--payload-fraction", type=float, default=None, help="payload as a fraction of the maximum (0..1)")
-    # A float, so that 2.5 or 1e9 reach the C++ check (hes::check_loading) and get hes_cli's message.
-    run.add_argument("--passengers", type=float, default=None, help="number of passengers at 65 kg each (0..1000)")
+    # As text, read by option_number (hes_cli's rule, hes::option_number), so that 2.5 or 1e9 reach the
+    # C++ check (hes::check_loading) and get hes_cli's message, and 0x10 or 1_0 are refused by both.
+    run.add_argument("--payload-fraction", default=None, help="payload as a fraction of the maximum (0..1)")
+    run.add_argument("--passengers", default=None, help="number of passengers at 65 kg each (0..1000)")
     run.add_argument("--model", default="paper", help="model preset: paper (default) or vecto (VECTO 3.0.1 parity)")
     run.add_argument("--shift-strategy", default=None, metavar="NAME",
                      help="the model option shift_strategy: hes (the HES rules, default) or vecto (VECTO's polygons)")
     run.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                      help="model option over the preset (repeatable), e.g. fuel_map=bilinear")
-    run.add_argument("--whtc-weights-outside-phases", nargs=3, type=float, default=[], metavar=("URBAN", "RURAL", "MOTORWAY"),
+    run.add_argument("--whtc-weights-outside-phases", nargs=3, default=[], metavar=("URBAN", "RURAL", "MOTORWAY"),
                      help="weights (sum 1) of the engine's WHTC correction factors for steps outside named "
                           "urban/rural/motorway phases (every step with --option whtc=weights); NOT the Table 2 phase weighting "
                           "(that is hes certify --factors)")
-    run.add_argument("--whtc-weights", nargs=3, type=float, default=None, dest="whtc_weights_deprecated",
+    run.add_argument("--whtc-weights", nargs=3, default=None, dest="whtc_weights_deprecated",
                      help=argparse.SUPPRESS)  # the old name, deprecated
     run.add_argument("--driver", default=None, choices=("trace", "vecto"),
                      help="trace: follow a time trace; vecto: VECTO's distance-based driver (default: by the cycle)")
@@ -122,7 +124,28 @@ def _vecto(args) -> int:
     return 2
 
 
+_DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+def option_number(text, field: str):
+    """A number given on the command line (docs/robustness.md rule 1), read as hes_cli reads it
+    (hes::option_number): a decimal number as in a cycle cell, spaces around it allowed, or
+    nan/inf/infinity (which the field's range then refuses by name); anything else (0x10, 1_0,
+    1,5) is bad input `<field>: not a decimal number: "<text>"`. None stays None (not given)."""
+    if text is None or isinstance(text, (int, float)):
+        return text
+    s = text.strip(" \t")
+    word = s.lstrip("+-").lower() if s[:1] in "+-" else s.lower()
+    if word in ("nan", "inf", "infinity") and len(s) - len(word) <= 1:
+        return float(s.lower().replace("infinity", "inf"))
+    if len(s) > 40 or not _DECIMAL.fullmatch(s):
+        _core.raise_input_error(field, f'not a decimal number: "{text}"')
+    return float(s)
+
+
 def _run(args) -> int:
+    args.payload_fraction = option_number(args.payload_fraction, "payload_fraction")
+    args.passengers = option_number(args.passengers, "passengers")
     _core.check_loading(args.payload_fraction, args.passengers)  # before any file is read, as hes_cli
     overrides = []
     for kv in args.option:
@@ -134,11 +157,11 @@ def _run(args) -> int:
         overrides.append(("driver", args.driver))
     if args.shift_strategy is not None:  # the model option of that name, over any --option
         overrides.append(("shift_strategy", args.shift_strategy))
-    whtc = list(args.whtc_weights_outside_phases)
+    whtc = [option_number(w, "whtc_weights") for w in args.whtc_weights_outside_phases]
     if args.whtc_weights_deprecated is not None:
         sys.stderr.write("hes: warning: --whtc-weights is deprecated, use --whtc-weights-outside-phases (it weights the "
                          "WHTC factors of steps outside named phases; the Table 2 phase weighting is hes certify)\n")
-        whtc = whtc or list(args.whtc_weights_deprecated)
+        whtc = whtc or [option_number(w, "whtc_weights") for w in args.whtc_weights_deprecated]
     out = _core.run_files(_path(args.vehicle), _path(args.cycle), args.payload_fraction, args.passengers, not args.no_steps,
                           args.model, overrides, whtc, _path(args.acceleration_limits))
     report_warnings(out.warnings, args.strict)

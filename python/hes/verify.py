@@ -116,16 +116,40 @@ class _Finder:
         if self.inputs_dir is None:
             if os.path.isfile(source):
                 return source
+            lossy = _undecodable_name(source, sha)
+            if lossy is not None:
+                return lossy
             _bad(f"inputs.{role}", f'"{source}" not found (a relative path is read from the current directory; '
                                    f"pass --inputs DIR to read the inputs from elsewhere)")
         candidates = [] if os.path.isabs(source) else [os.path.join(self.inputs_dir, source)]
         candidates.append(os.path.join(self.inputs_dir, os.path.basename(source)))
+        inside = os.path.realpath(self.inputs_dir)
         for c in candidates:
-            if os.path.isfile(c):
+            # Only inside DIR: a recorded "../../etc/passwd" must not lead the look-up out of it.
+            if os.path.isfile(c) and os.path.commonpath([inside, os.path.realpath(c)]) == inside:
                 return c
         if sha in self._index():
             return self._index()[sha]
         _bad(f"inputs.{role}", f'no file "{os.path.basename(source)}" nor one of SHA-256 {sha} in "{self.inputs_dir}"')
+
+
+def _undecodable_name(source: str, sha: str) -> str | None:
+    """A recorded path whose file name was not UTF-8 is recorded with U+FFFD for each such byte
+    (summary.json is UTF-8 text): the file in that folder whose name reads so and whose SHA-256
+    is the recorded one, else None."""
+    if "\ufffd" not in source:
+        return None
+    folder, name = os.path.split(source)
+    try:
+        entries = os.listdir(os.fsencode(folder or "."))
+    except OSError:
+        return None
+    for entry in sorted(entries):
+        if entry.decode("utf-8", "replace") == name:
+            path = os.path.join(os.fsencode(folder or "."), entry)
+            if os.path.isfile(path) and _sha256_file(path) == sha:
+                return os.fsdecode(path)
+    return None
 
 
 def _check_inputs(records: list[dict], finder: _Finder, report: Report) -> dict[str, str | None]:
@@ -247,7 +271,8 @@ def _rerun_run(doc: dict, paths: dict, out_dir: str) -> None:
         prepared.simulate(paths.get("cycle"), payload_fraction=pf, passengers=pax, record_steps=steps,
                           **{k: float(v) for k, v in variant.items()}).write(out_dir)
         return
-    _core.run_files(paths.get("vehicle"), paths.get("cycle"), pf, pax, steps, "paper", model, whtc).write(out_dir)
+    as_bytes = {k: (None if v is None else os.fsencode(v)) for k, v in paths.items()}  # a file name need not be UTF-8
+    _core.run_files(as_bytes.get("vehicle"), as_bytes.get("cycle"), pf, pax, steps, "paper", model, whtc).write(out_dir)
 
 
 def _rerun_certify(cert: dict, paths: dict, out_dir: str) -> None:
@@ -292,14 +317,25 @@ def verify(result_dir: os.PathLike | str, inputs_dir: os.PathLike | str | None =
     if not isinstance(records, list) or not all(isinstance(r, dict) for r in records):
         _bad(f"{'certificate' if kind == 'certify' else 'summary'}.json", "records no inputs")
     paths = _check_inputs(records, finder, report)
+    changed = [r["role"] for r in report.inputs if r["sha256"] != r["recorded_sha256"]]
     with tempfile.TemporaryDirectory(prefix="hes-verify-") as tmp:
+        try:
+            if kind == "certify":
+                _rerun_certify(cert, paths, tmp)
+            else:
+                _rerun_run(doc, paths, tmp)
+        except _core.InputError as e:
+            if not changed:
+                raise
+            # A changed input the re-run refuses: the result is not reproduced (exit 1, differs), and
+            # the file's content is not echoed (a tampered record may point at any file).
+            report.differences.append(f"the re-run with the changed input ({', '.join(changed)}) was refused as bad "
+                                      f"input (field {e.field}); nothing else compared")
+            return report
         if kind == "certify":
-            _rerun_certify(cert, paths, tmp)
             _, new_cert = _load_json(os.path.join(tmp, "certificate.json"), "certificate.json (re-run)")
             _compare_tool(cert_text, new_cert, report)
             _compare_json(cert_text, new_cert, "", "certificate.json", report)
-        else:
-            _rerun_run(doc, paths, tmp)
         if os.path.exists(summary):
             _, recorded = _load_json(summary, "summary.json")
             _, new = _load_json(os.path.join(tmp, "summary.json"), "summary.json (re-run)")

@@ -16,6 +16,11 @@ std::string printable(const std::string& text, std::size_t max_bytes = 300);
 // A number in a message: the shortest text that reads back exactly, in plain digits from 1e-4 to
 // 1e15 (200000, not 2e+05), else with an exponent (1e+308).
 std::string number_text(double x);
+// A number given as command-line text (docs/robustness.md rule 1): a decimal number as in a cycle
+// cell ([+-] digits [. digits] [e [+-] digits]; spaces around it allowed) or nan/inf/infinity
+// (which the field's range then refuses by name); anything else, hexadecimal 0x10, 1_0 or 1,5
+// included, is InputError(field, "not a decimal number: \"...\""). The same rule as hes.cli.
+double option_number(const std::string& text, const std::string& field);
 
 class InputError : public std::runtime_error {
 public:

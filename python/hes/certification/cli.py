@@ -21,9 +21,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", default="", help="directory for certificate.json, report.html, summary.json, steps.csv")
     p.add_argument("--factors", default=None, metavar="U:R:M|TABLE2_NAME",
                    help="weighting factors over those of the vehicle type, e.g. 1:3:6 or truck_over_25t")
-    p.add_argument("--payload-fraction", type=float, default=None, help="payload as a fraction of the maximum (standard 0.5)")
+    p.add_argument("--payload-fraction", default=None, help="payload as a fraction of the maximum (standard 0.5)")
     # A float, so that 2.5 or 1e9 reach the one loading rule (hes::check_loading) with its message.
-    p.add_argument("--passengers", type=float, default=None, help="passengers at 65 kg each beyond the payload (standard 0)")
+    p.add_argument("--passengers", default=None, help="passengers at 65 kg each beyond the payload (standard 0)")
     p.add_argument("--road-loads", default="measured", choices=_road_loads.CHOICES,
                    help="measured (the file's CdA and RRC) or the paper's approximations eq22 (rolling), eq23 (air drag)")
     p.add_argument("--phase-boundaries", nargs=2, type=float, default=None, metavar=("T1", "T2"),
@@ -113,6 +113,10 @@ def certificate_text(c) -> str:
 def main(args) -> int:
     from . import certify
 
+    from ..cli import option_number  # the number rule of hes run and hes_cli
+
+    args.payload_fraction = option_number(args.payload_fraction, "payload_fraction")
+    args.passengers = option_number(args.passengers, "passengers")
     _core.check_loading(args.payload_fraction, args.passengers)  # before any file is read, as hes run
     options = {}
     for kv in args.option:

@@ -1,0 +1,99 @@
+"""Regression tests of the adversarial retry of issue 9 (helper adv9) for what the file corpus
+(tests/data/bad_cases.tsv) cannot hold: a named pipe as an input, a result whose input file
+name is not UTF-8, and `hes verify` on records that point outside --inputs or at another file."""
+import json
+import os
+import shutil
+import subprocess
+
+import pytest
+
+from conftest import REPO
+
+SMALL = REPO / "tests" / "data" / "small_vehicle.json"
+
+
+def run(command, *args, timeout=60):
+    return subprocess.run([os.fsencode(str(command)), *(a if isinstance(a, bytes) else os.fsencode(str(a)) for a in args)],
+                          capture_output=True, timeout=timeout)
+
+
+def one_line(p, code, prog, text):
+    err = p.stderr.decode()
+    assert p.returncode == code, (p.returncode, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: ") and text in lines[0], err
+    return lines[0]
+
+
+@pytest.mark.parametrize("role", ["vehicle", "cycle"])
+def test_a_named_pipe_without_a_writer_is_refused_not_waited_for(tmp_path, hes_command, hes_cli_command, role):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    args = [fifo] if role == "vehicle" else ["--cycle", fifo]
+    for command, prog in ((hes_cli_command, "hes_cli"), (hes_command, "hes")):
+        p = run(command, "run", *args, "--quiet", timeout=30)  # it hung for ever before (blocked in open)
+        assert p.returncode == 2, p.stderr
+        assert len(p.stderr.decode().strip().splitlines()) == 1 and p.stderr.decode().startswith(f"{prog}: error: {role}")
+
+
+def test_a_named_pipe_that_is_written_is_read(tmp_path, hes_cli_command):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    writer = subprocess.Popen(["bash", "-c", f"cat {SMALL} > {fifo}"])
+    p = run(hes_cli_command, "run", fifo, "--quiet", timeout=30)
+    writer.wait(timeout=30)
+    assert p.returncode == 0, p.stderr
+
+
+def test_hes_verify_finds_an_input_whose_file_name_is_not_utf8(tmp_path, hes_command, hes_cli_command):
+    folder = os.fsencode(str(tmp_path))
+    vehicle = folder + b"/truck\xff.json"
+    with open(vehicle, "wb") as f:
+        f.write(SMALL.read_bytes())
+    for command in (hes_command, hes_cli_command):
+        out = tmp_path / f"out-{os.path.basename(command)}"
+        assert run(command, "run", vehicle, "--out", out, "--quiet").returncode == 0
+        doc = json.loads((out / "summary.json").read_text())
+        assert doc["inputs"][0]["source"].endswith("truck\ufffd.json")  # summary.json is UTF-8: the byte is U+FFFD
+        p = run(hes_command, "verify", out)
+        assert p.returncode == 0, p.stdout.decode() + p.stderr.decode()  # was exit 2: "not found"
+
+
+@pytest.fixture
+def result(tmp_path, hes_command):
+    inputs = tmp_path / "in"
+    inputs.mkdir()
+    shutil.copy(SMALL, inputs / "truck.json")
+    out = tmp_path / "result"
+    assert run(hes_command, "run", inputs / "truck.json", "--out", out, "--quiet").returncode == 0
+    return out
+
+
+def tamper(result, source):
+    path = result / "summary.json"
+    doc = json.loads(path.read_text())
+    doc["inputs"][0]["source"] = source
+    path.write_text(json.dumps(doc, indent=1))
+
+
+def test_hes_verify_inputs_dir_is_not_left_by_a_recorded_relative_path(tmp_path, result, hes_command):
+    inputs = tmp_path / "inputs"
+    inputs.mkdir()
+    shutil.copy(SMALL, tmp_path / "outside.json")  # the right content, but beside DIR, not in it
+    tamper(result, "../outside.json")  # DIR/../outside.json exists: it was read from there before
+    p = run(hes_command, "verify", result, "--inputs", inputs)
+    one_line(p, 2, "hes", 'inputs.vehicle: no file "outside.json"')
+    shutil.copy(SMALL, inputs / "outside.json")  # by its name inside DIR: found
+    assert run(hes_command, "verify", result, "--inputs", inputs).returncode == 0
+
+
+def test_hes_verify_of_a_record_pointing_at_another_file_says_differs_without_its_content(tmp_path, result, hes_command):
+    other = tmp_path / "passwd"
+    other.write_text("root:x:0:0:secret\n")
+    tamper(result, str(other))
+    p = run(hes_command, "verify", result)
+    assert p.returncode == 1, p.stderr  # a result that does not reproduce; was exit 2 quoting the file's first bytes
+    text = p.stdout.decode() + p.stderr.decode()
+    assert "input vehicle" in text and "was refused as bad input (field vehicle file)" in text
+    assert "root" not in text.replace(str(tmp_path), "") and "Traceback" not in text

@@ -127,6 +127,9 @@ def read_fleet(path) -> pd.DataFrame:
     df = _read_table(path, "fleet", ("type", "vehicle", "share"), ("share",))
     base = path.parent
     label = df.attrs["source"]
+    for i, v in enumerate(df["vehicle"]):  # an empty cell is no path (it resolved to the file's folder)
+        if not str(v).strip():
+            _input_error(f"{label}: row {i + 2}: vehicle", "empty path")
     df["vehicle"] = [str((base / v).resolve()) if not os.path.isabs(v) else v for v in df["vehicle"]]
     for i, r in df.iterrows():
         if r["share"] <= 0:

@@ -97,3 +97,21 @@ def test_hes_verify_of_a_record_pointing_at_another_file_says_differs_without_it
     text = p.stdout.decode() + p.stderr.decode()
     assert "input vehicle" in text and "was refused as bad input (field vehicle file)" in text
     assert "root" not in text.replace(str(tmp_path), "") and "Traceback" not in text
+
+
+IDLE_URBAN = "time_s,speed_kmh,phase\n0,0,urban\n100,0,urban\n101,0,rural\n200,60,rural\n201,60,motorway\n400,80,motorway\n"
+
+
+@pytest.mark.parametrize("factors", [None, "0:1:1"])  # weighted, or weight 0 but still reported per phase
+def test_certify_with_a_phase_that_never_moves_is_bad_input_not_a_crash(tmp_path, hes_command, factors):
+    import hes
+
+    cycle = tmp_path / "idle_urban.csv"
+    cycle.write_text(IDLE_URBAN)
+    with pytest.raises(hes.InputError) as e:  # was weighted co2_g_per_km None with no warning
+        hes.certify(cycle=cycle, factors=factors)
+    assert e.value.field == "cycle.phase" and "the urban phase" in e.value.reason and "covers no distance" in e.value.reason
+    out = tmp_path / "out"
+    p = run(hes_command, "certify", "--cycle", cycle, "--out", out, "--quiet", *(["--factors", factors] if factors else []))
+    one_line(p, 2, "hes", "cycle.phase: the urban phase")  # was exit 3, TypeError in the report's bar chart
+    assert not out.exists() or os.listdir(out) == []

@@ -84,6 +84,7 @@ def test_user_statistics_with_own_types_and_years(tmp_path):
     ("type,vehicle,share\nvan,{v},1\n", "not in the registration statistics"),
     ("type,vehicle,share\nmedium_duty_truck,missing.json,1\n", "row 2: vehicle"),
     ("type,vehicle,share\nmedium_duty_truck,{v},0\n", "row 2: share"),
+    ("type,vehicle,share\nmedium_duty_truck,,1\n", "row 2: vehicle: empty path"),  # was the file's folder, "Is a directory"
     ("type,vehicle,share\nmedium_duty_truck,{v},x\n", "share"),
     ("type,vehicle,share,fuel\nmedium_duty_truck,{v},1,cng\n", "row 2: fuel"),
     ("type,vehicle\nmedium_duty_truck,{v}\n", "share: column missing"),

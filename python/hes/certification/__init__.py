@@ -238,6 +238,13 @@ def certify(vehicle: Any = None, cycle: Any = None, *, factors: Any = None, payl
                       model_options=model_options, strict=strict)
     fuel = sim_core.fuel
     if weighted_run:
+        for p in _weighting.PHASES:  # a phase without distance has no g/km to report or weight
+            s = result.phases.get(p) or {}
+            if not (s.get("distance_km") or 0) > 0:
+                _core.raise_input_error(
+                    "cycle.phase", f"the {p} phase of {where} covers no distance ({s.get('duration_s', 0):g} s, "
+                                   f"{s.get('co2_g', 0):.2f} g CO2): its g/km, and so the weighted figure, is undefined; "
+                                   f"certification needs each of the three phases to move")
         try:
             weighted = _weighting.weighted(result.phases, factor_set, fuel)
         except _weighting.WeightingError as e:

@@ -72,10 +72,11 @@ def _plots(c) -> dict:
     phases = [p for p in _PHASES if p in c.phases]
     if phases:
         fig, ax = plt.subplots(figsize=(7.5, 3.4))
-        vals = [c.phases[p]["co2_g_per_km"] for p in phases]
+        vals = [c.phases[p]["co2_g_per_km"] or 0.0 for p in phases]  # None: a phase of weight 0 that does not move
         bars = ax.bar(phases, vals, color=[_PHASE_COLOURS[p] for p in phases])
         for b, p in zip(bars, phases):
-            ax.annotate(f"{c.phases[p]['co2_g_per_km']:.1f} g/km\nweight {weights[p]:g}", (b.get_x() + b.get_width() / 2,
+            shown = c.phases[p]["co2_g_per_km"]
+            ax.annotate(("n/a" if shown is None else f"{shown:.1f}") + f" g/km\nweight {weights[p]:g}", (b.get_x() + b.get_width() / 2,
                         b.get_height() * 0.5), ha="center", va="center", fontsize=10, color="white", fontweight="bold")
         if c.weighted.get("weights"):
             ax.axhline(c.weighted["co2_g_per_km"], color="k", ls="--", lw=1.2)
@@ -83,7 +84,7 @@ def _plots(c) -> dict:
                         xycoords=("axes fraction", "data"), xytext=(4, 0), textcoords="offset points",
                         ha="left", va="center", fontsize=9)
         ax.set_ylabel("CO2 (g/km)")
-        ax.set_ylim(0, max(vals) * 1.25)
+        ax.set_ylim(0, max(max(vals), 1.0) * 1.25)
         ax.set_title("CO2 per phase")
         out["phases"] = _svg(fig)
 

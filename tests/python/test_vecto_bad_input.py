@@ -298,7 +298,8 @@ def test_an_output_that_cannot_be_written_exits_4(tmp_path, capsys):
     job = small_job(tmp_path / "job")
     code = cli.main(["vecto", "import", str(job), "--declaration", str(DECLARATION), "--out", "/proc/hes-no-such/out"])
     err = capsys.readouterr().err
-    assert code == 4 and err.count("\n") == 1 and err.startswith("hes: error: cannot write '/proc/hes-no-such")
+    # The one format of every failed write (docs/robustness.md rule 3), naming the first file.
+    assert code == 4 and err.count("\n") == 1 and err.startswith('hes: error: cannot write "/proc/hes-no-such/out/'), err
 
 
 @needs_declaration

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -240,6 +241,39 @@ TEST(Robustness, MessagesArePrintableOneLineAndShort) {
     EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
     EXPECT_LE(std::string(e.what()).size(), 460u);
     EXPECT_EQ(e.field(), "cycle.phase\\x0A");
+}
+
+TEST(Robustness, LineSeparatorsAndBidiControlsAreEscaped) {
+    // U+2028 (a line end for Python's splitlines) and U+202E (right-to-left override): valid UTF-8
+    // that breaks or reverses a message; U+00E9 stays as it is.
+    EXPECT_EQ(hes::printable("a\xe2\x80\xa8" "b\xe2\x80\xae" "c\xc3\xa9"), "a\\u2028b\\u202Ec\xc3\xa9");
+    EXPECT_EQ(hes::printable("\xe2\x81\xa6x\xe2\x80\xa9"), "\\u2066x\\u2029");
+    EXPECT_EQ(cycle_refusal("time_s,speed_kmh,phase\n0,0,urban\xe2\x80\xa8x\n1,10,urban\n"),
+              "cycle.phase: label is not text (a control character, a line break or text-direction control, or invalid "
+              "UTF-8: urban\\u2028x), row 1");
+}
+
+TEST(Robustness, ACommandLineNumberIsDecimalOrNanOrInf) {
+    EXPECT_EQ(hes::option_number(" 2.5e1 ", "passengers"), 25.0);
+    EXPECT_EQ(hes::option_number("+.5", "payload_fraction"), 0.5);
+    EXPECT_TRUE(std::isnan(hes::option_number("NaN", "passengers")));
+    EXPECT_EQ(hes::option_number("-Infinity", "passengers"), -HUGE_VAL);
+    EXPECT_EQ(hes::option_number("1e309", "passengers"), HUGE_VAL);  // the range refuses it by name
+    for (const char* bad : {"0x10", "0x1p-1", "1_0", "1,5", "", ".", "1e", "--1", "5x"}) {
+        try {
+            hes::option_number(bad, "passengers");
+            FAIL() << bad << " was taken";
+        } catch (const hes::InputError& e) {
+            EXPECT_EQ(std::string(e.what()), std::string("passengers: not a decimal number: \"") + bad + "\"");
+        }
+    }
+}
+
+TEST(Robustness, ANamedPipeWithoutWriterIsReadAsEmptyNotWaitedFor) {
+    const std::string fifo = (std::filesystem::temp_directory_path() / ("hes-fifo-" + std::to_string(::getpid()))).string();
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    EXPECT_EQ(hes::read_input_file(fifo, "cycle"), "");  // it blocked in open for ever before
+    std::filesystem::remove(fifo);
 }
 
 TEST(Robustness, TextInputMustBeUtf8) {

@@ -1,11 +1,16 @@
 // Text and bytes at the edges (docs/robustness.md, rule 7): messages that are one line of valid
 // UTF-8, input files read with a size limit, text inputs checked to be UTF-8.
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+
+#include <fcntl.h>
+#include <unistd.h>
+#include <cerrno>
 
 #include "hes/error.hpp"
 
@@ -42,6 +47,34 @@ std::string number_text(double x) {
     return std::string(buf, r.ptr);
 }
 
+double option_number(const std::string& text, const std::string& field) {
+    const auto b = text.find_first_not_of(" \t");
+    const std::string s = b == std::string::npos ? "" : text.substr(b, text.find_last_not_of(" \t") - b + 1);
+    std::string word;
+    for (std::size_t i = (!s.empty() && (s[0] == '+' || s[0] == '-')) ? 1 : 0; i < s.size(); ++i)
+        word += static_cast<char>(std::tolower(static_cast<unsigned char>(s[i])));
+    const bool negative = !s.empty() && s[0] == '-';
+    if (word == "nan") return std::nan("");
+    if (word == "inf" || word == "infinity") return negative ? -HUGE_VAL : HUGE_VAL;
+    std::size_t i = 0, n = s.size(), digits = 0;
+    if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+    while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
+    if (i < n && s[i] == '.') {
+        ++i;
+        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
+    }
+    bool ok = digits > 0 && s.size() <= 40;
+    if (ok && i < n && (s[i] == 'e' || s[i] == 'E')) {
+        ++i;
+        if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+        std::size_t e = 0;
+        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++e;
+        ok = e > 0;
+    }
+    if (!ok || i != n) throw InputError(field, "not a decimal number: \"" + text + "\"");
+    return std::strtod(s.c_str(), nullptr);  // beyond a double: +-inf, refused by the field's range
+}
+
 std::string printable(const std::string& text, std::size_t max_bytes) {
     std::string out;
     out.reserve(std::min(text.size(), max_bytes) + 16);
@@ -52,11 +85,24 @@ std::string printable(const std::string& text, std::size_t max_bytes) {
         std::string piece;
         const bool control = n == 1 && (c < 0x20 || c == 0x7F);
         const bool c1 = n == 2 && c == 0xC2 && static_cast<unsigned char>(text[i + 1]) < 0xA0;  // U+0080..U+009F
+        const unsigned u = n == 3 ? ((c & 0x0Fu) << 12) | ((static_cast<unsigned char>(text[i + 1]) & 0x3Fu) << 6) |
+                                        (static_cast<unsigned char>(text[i + 2]) & 0x3Fu)
+                                  : 0;
+        // Valid UTF-8 that still breaks the line or turns the text around on a terminal or in a
+        // viewer: the line and paragraph separators U+2028/U+2029 (a line end for Python's
+        // splitlines, JavaScript and many editors) and the bidirectional embeddings, overrides and
+        // isolates U+202A..U+202E, U+2066..U+2069 (which make a message read other than its bytes).
+        const bool breaking = u == 0x2028 || u == 0x2029 || (u >= 0x202A && u <= 0x202E) || (u >= 0x2066 && u <= 0x2069);
         if (n == 0 || control || c1) {
             char buf[8];
             std::snprintf(buf, sizeof buf, "\\x%02X", c);
             piece = buf;
             i += 1;
+        } else if (breaking) {
+            char buf[12];
+            std::snprintf(buf, sizeof buf, "\\u%04X", u);
+            piece = buf;
+            i += n;
         } else {
             piece = text.substr(i, n);
             i += n;
@@ -97,19 +143,34 @@ std::string read_input_file(const std::string& path, const std::string& role) {
     const std::string field = role + " file";
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec)) throw InputError(field, "\"" + path + "\" is a directory");
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(field, "cannot open \"" + path + "\"");
+    // Opened without blocking: a named pipe (FIFO) that no program writes to would otherwise block
+    // the open for ever (a hang, not an error). Reading then blocks as usual, so a pipe that is
+    // written (`--cycle /dev/stdin`, `<(cat cycle.csv)`) is read to its end; one without a writer
+    // reads as empty and is refused as such by the parser.
+    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) throw InputError(field, "cannot open \"" + path + "\"");
+    const int flags = ::fcntl(fd, F_GETFL);
+    if (flags >= 0) ::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
     // Read at most one byte more than the limit, so a device that never ends is not read to the end.
     std::string bytes;
     char buf[1 << 16];
-    while (in && bytes.size() <= kMaxInputBytes) {
-        in.read(buf, sizeof buf);
-        bytes.append(buf, static_cast<std::size_t>(in.gcount()));
+    bool failed = false;
+    while (bytes.size() <= kMaxInputBytes) {
+        const ssize_t got = ::read(fd, buf, sizeof buf);
+        if (got < 0) {
+            if (errno == EINTR) continue;
+            if (errno == EAGAIN) break;  // a pipe without a writer that stayed non-blocking
+            failed = true;
+            break;
+        }
+        if (got == 0) break;
+        bytes.append(buf, static_cast<std::size_t>(got));
     }
+    ::close(fd);
     if (bytes.size() > kMaxInputBytes)
         throw InputError(field, "\"" + path + "\" is larger than the input limit of " + std::to_string(kMaxInputBytes >> 20) +
                                     " MiB");
-    if (in.bad()) throw InputError(field, "cannot read \"" + path + "\"");
+    if (failed) throw InputError(field, "cannot read \"" + path + "\"");
     return bytes;
 }
 

@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -89,33 +90,50 @@ void append_number(std::string& out, double v) {
 
 }  // namespace
 
+// True when every value is finite. A value is NaN or infinite when its exponent bits are all
+// ones; adding one unit of the lowest exponent bit to them then carries into the sign bit, so an
+// OR of those sums over the table has the sign bit set exactly when some value is not finite.
+// Integer and/add/or only: the compiler vectorises it (about one instruction per value), and the
+// earliest bad step is searched only when there is one.
+bool all_finite(const double* x, std::size_t n) {
+    constexpr std::uint64_t exponent = 0x7ff0000000000000ULL, lowest_exponent_bit = 1ULL << 52;
+    std::uint64_t carried = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        std::uint64_t bits;
+        std::memcpy(&bits, x + i, sizeof bits);
+        carried |= (bits & exponent) + lowest_exponent_bit;
+    }
+    return (carried >> 63) == 0;
+}
+
 void check_finite(const RunOutput& out) {
     auto check_summary = [](const Summary& s) {
-        const std::string where = s.phase.empty() ? "summary" : "phases." + s.phase;
-        auto bad = [&](const std::string& name, double x) {
-            if (!std::isfinite(x)) {
-                std::string value = std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf");
-                throw DivergedError(where + "." + name + " is " + value +
-                                    ": the simulation diverged (an input far outside the physical range?); no result written");
-            }
+        // The message is built only for a value that is not finite (no string per field).
+        auto bad = [&](const char* name, const char* suffix, double x) {
+            if (std::isfinite(x)) return;
+            const std::string where = s.phase.empty() ? "summary" : "phases." + s.phase;
+            const std::string value = std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf");
+            throw DivergedError(where + "." + name + suffix + " is " + value +
+                                ": the simulation diverged (an input far outside the physical range?); no result written");
         };
-#define HES_CHECK_FIELD(name, type, merge, expr) bad(#name, static_cast<double>(s.name));
+#define HES_CHECK_FIELD(name, type, merge, expr) bad(#name, "", static_cast<double>(s.name));
         HES_SUMMARY_FIELDS(HES_CHECK_FIELD)
 #undef HES_CHECK_FIELD
-        bad("mean_speed_kmh", s.mean_speed_kmh);
-        for (int t = 0; t < kEnergyTermCount; ++t) bad(std::string("energy_kwh.") + energy_term_name(t), s.energy_kwh[t]);
+        bad("mean_speed_kmh", "", s.mean_speed_kmh);
+        for (int t = 0; t < kEnergyTermCount; ++t) bad("energy_kwh.", energy_term_name(t), s.energy_kwh[t]);
     };
     const StepTable& st = out.result.steps;
-    for (Eigen::Index i = 0; i < st.rows(); ++i)  // the earliest step that diverged
-        for (int c = 0; c < kStepColumnCount && c < st.cols(); ++c)
-            if (!std::isfinite(st(i, c))) {
-                const double x = st(i, c), t = st(i, 0);
-                char buf[96];
-                std::snprintf(buf, sizeof buf, " at step %ld (time_s %g)", static_cast<long>(i) + 1, t);
-                throw DivergedError(std::string("steps.") + step_column_name(c) + " is " +
-                                    (std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf")) + buf +
-                                    ": the simulation diverged (an input far outside the physical range?); no result written");
-            }
+    if (!all_finite(st.data(), static_cast<std::size_t>(st.size())))
+        for (Eigen::Index i = 0; i < st.rows(); ++i)  // the earliest step that diverged
+            for (int c = 0; c < kStepColumnCount && c < st.cols(); ++c)
+                if (!std::isfinite(st(i, c))) {
+                    const double x = st(i, c), t = st(i, 0);
+                    char buf[96];
+                    std::snprintf(buf, sizeof buf, " at step %ld (time_s %g)", static_cast<long>(i) + 1, t);
+                    throw DivergedError(std::string("steps.") + step_column_name(c) + " is " +
+                                        (std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf")) + buf +
+                                        ": the simulation diverged (an input far outside the physical range?); no result written");
+                }
     check_summary(out.result.total);
     for (const Summary& p : out.result.phases) check_summary(p);
     // The derived vehicle figures summary.json reports (a curb mass and a payload near 1e308 sum to inf).

@@ -168,6 +168,49 @@ TEST(Robustness, ADivergedResultIsAnErrorNotANaN) {
     }
 }
 
+TEST(Robustness, EveryNonFiniteCellIsFoundAndNoFiniteOneIsFlagged) {
+    // check_finite scans the step table's exponent bits in one pass (run.cpp, all_finite): each
+    // kind of NaN and infinity, in the first, a middle and the last cell, is reported at its step and
+    // column; the finite extremes (largest, smallest normal, subnormal, negative zero) pass.
+    const hes::RunOutput clean = hes::run({});
+    const auto rows = clean.result.steps.rows(), cols = clean.result.steps.cols();
+    const double bad[] = {std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::quiet_NaN(),
+                          std::numeric_limits<double>::signaling_NaN(), std::numeric_limits<double>::infinity(),
+                          -std::numeric_limits<double>::infinity()};
+    const double fine[] = {std::numeric_limits<double>::max(), -std::numeric_limits<double>::max(),
+                           std::numeric_limits<double>::min(), std::numeric_limits<double>::denorm_min(), -0.0};
+    const std::pair<Eigen::Index, Eigen::Index> cells[] = {{0, 1}, {rows / 2, cols / 2}, {rows - 1, cols - 1}};
+    for (const auto& [row, col] : cells) {
+        for (double x : bad) {
+            hes::RunOutput out = clean;
+            out.result.steps(row, col) = x;
+            try {
+                hes::check_finite(out);
+                ADD_FAILURE() << "a non-finite value at (" << row << ", " << col << ") passed";
+            } catch (const hes::DivergedError& e) {
+                const std::string expected = std::string("steps.") + hes::step_column_name(static_cast<int>(col)) + " is " +
+                                             (std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf")) + " at step " +
+                                             std::to_string(row + 1) + " ";
+                EXPECT_EQ(std::string(e.what()).rfind(expected, 0), 0u) << e.what();
+            }
+        }
+        for (double x : fine) {
+            hes::RunOutput out = clean;
+            out.result.steps(row, col) = x;
+            EXPECT_NO_THROW(hes::check_finite(out)) << x;
+        }
+    }
+    hes::RunOutput out = clean;
+    out.result.total.energy_kwh[0] = std::numeric_limits<double>::infinity();
+    try {
+        hes::check_finite(out);
+        ADD_FAILURE() << "an infinite summary energy passed";
+    } catch (const hes::DivergedError& e) {
+        EXPECT_EQ(std::string(e.what()).rfind(std::string("summary.energy_kwh.") + hes::energy_term_name(0) + " is inf", 0), 0u)
+            << e.what();
+    }
+}
+
 namespace {
 std::string vehicle_refusal(const std::string& text) {
     try {

@@ -31,17 +31,23 @@ def main():
     path = os.path.join(folder, "vehicle.json")
     with open(path, "w") as f:
         f.write(text)
+    settled = os.path.join(folder, "settled.json")  # older than 2 s when timed: its digest is kept (docs/robustness.md)
+    with open(settled, "w") as f:
+        f.write(text)
+    written_at = time.time()
     vehicle, vehicle_record = hes.api.load_vehicle(None)
     cycle, cycle_record = hes.api.load_cycle(None)
     forms = [
         ("hes.simulate() (embedded inputs, DataFrame out)", lambda: hes.simulate()),
         ("hes.simulate(record_steps=False)", lambda: hes.simulate(record_steps=False)),
-        ("hes.simulate(path), the same file again", lambda: hes.simulate(path)),
+        ("hes.simulate(path), a file written < 2 s ago, again", lambda: (os.utime(path), hes.simulate(path))),
+        ("hes.simulate(path), a file older than 2 s, again", lambda: hes.simulate(settled)),
         ("hes.simulate(dict)", lambda: hes.simulate(vehicle_dict)),
         ("_core.run_loaded alone (preparation, run, step table)",
          lambda: hes._core.run_loaded(vehicle, cycle, [vehicle_record, cycle_record])),
         ("_core.load_vehicle_dict alone", lambda: hes._core.load_vehicle_dict(vehicle_dict)),
     ]
+    time.sleep(max(0.0, written_at + 2.1 - time.time()))
     for _, fn in forms:
         fn()  # warm: imports, the embedded inputs, the file's cache entry
     print(f"load average {os.getloadavg()[0]:.2f}, {calls} calls each")
@@ -49,6 +55,7 @@ def main():
         median, best = figures(fn, calls)
         print(f"{name:56s} median {median * 1e3:7.3f} ms   best {best * 1e3:7.3f} ms")
     os.remove(path)
+    os.remove(settled)
     os.rmdir(folder)
 
 

@@ -3,7 +3,10 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <cstdint>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "hes/error.hpp"
 #include "hes/units.hpp"
@@ -95,13 +98,39 @@ nlohmann::json to_json(const py::handle& o, const TreePath* path) {
                           std::string("cannot be a JSON value (") + Py_TYPE(p)->tp_name + ")");
 }
 
+// SHA-256 in hex by Python's hashlib (OpenSSL's vectorised code: about half the instructions of
+// hes::sha256_hex, whose digests are the same; the C++ front ends use that one). Needs the GIL.
+std::string hashlib_sha256_hex(const char* data, std::size_t size) {
+    static const py::object* sha256 = new py::object(py::module_::import("hashlib").attr("sha256"));  // kept to exit
+    return (*sha256)(py::memoryview::from_memory(data, static_cast<py::ssize_t>(size))).attr("hexdigest")().cast<std::string>();
+}
+
+// A vehicle dict as its document and the digest its input record carries: SHA-256 of the
+// document's CBOR encoding (RFC 8949 as nlohmann::json writes it: object keys sorted, numbers in
+// binary). Writing 4,700 numbers as JSON text for the digest had cost twice the validation.
+std::pair<nlohmann::json, std::string> dict_document(const py::dict& d) {
+    nlohmann::json doc = to_json(d, nullptr);
+    const std::vector<std::uint8_t> cbor = nlohmann::json::to_cbor(doc);
+    std::string digest = hashlib_sha256_hex(reinterpret_cast<const char*>(cbor.data()), cbor.size());
+    return {std::move(doc), std::move(digest)};
+}
+
+struct VehicleDocument {  // a converted, not yet validated vehicle dict (load_vehicle_document)
+    nlohmann::json doc;
+};
+
 }  // namespace
 
 void register_inputs(py::module_& m) {
     m.def("version", &hes::version);
     m.def("build_id", &hes::build_id);
     m.def("build_compiler", &hes::build_compiler);
-    m.def("sha256_hex", [](py::bytes b) { return hes::sha256_hex(std::string(b)); });
+    m.def("sha256_hex", [](const py::bytes& b) {
+        char* data = nullptr;
+        py::ssize_t size = 0;
+        PyBytes_AsStringAndSize(b.ptr(), &data, &size);
+        return hashlib_sha256_hex(data, static_cast<std::size_t>(size));
+    }, py::arg("data"), "SHA-256 of the bytes in hex (the digest every input record carries).");
     m.def("default_vehicle_json", [] { return py::bytes(hes::default_vehicle_json()); });
     m.def("default_cycle_csv", [] { return py::bytes(hes::default_cycle_csv()); });
     m.def("default_vehicle_name", &hes::default_vehicle_name);
@@ -201,13 +230,29 @@ void register_inputs(py::module_& m) {
         py::arg("cycle"), "A distance cycle as the time trace the driver \"trace\" follows.");
 
     m.def("load_vehicle_json", &hes::load_vehicle_json, py::arg("text"));
+    py::class_<VehicleDocument>(m, "VehicleDocument");
+    m.def(
+        "vehicle_dict_document",
+        [](const py::dict& d) {
+            auto [doc, digest] = dict_document(d);
+            return std::make_pair(VehicleDocument{std::move(doc)}, std::move(digest));
+        },
+        py::arg("vehicle"),
+        "A vehicle dict converted (no JSON text in between) and its digest, before validation: a digest "
+        "seen before needs no second validation (hes.load_vehicle).");
+    m.def(
+        "load_vehicle_document",
+        [](const VehicleDocument& d) {
+            py::gil_scoped_release release;
+            return hes::load_vehicle_document(d.doc);
+        },
+        py::arg("document"), "Validates a converted vehicle dict (vehicle_dict_document).");
     m.def(
         "load_vehicle_dict",
         [](const py::dict& d) {
-            const nlohmann::json doc = to_json(d, nullptr);
+            auto [doc, digest] = dict_document(d);
             py::gil_scoped_release release;
-            // The digest recorded for the input: SHA-256 of the document's compact JSON form.
-            return std::make_pair(hes::load_vehicle_document(doc), hes::sha256_hex(doc.dump()));
+            return std::make_pair(hes::load_vehicle_document(doc), digest);
         },
         py::arg("vehicle"), "Validates a vehicle given as a dict (no JSON text in between); returns it and its digest.");
     m.def("parse_cycle_csv", &hes::parse_cycle_csv, py::arg("text"), py::arg("source") = "cycle");

@@ -6,6 +6,7 @@ import hashlib
 import json
 import numbers
 import os
+import time
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -100,25 +101,78 @@ def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, st
         return _default_vehicle()
     if isinstance(vehicle, dict):
         # Converted to a C++ JSON document directly: no JSON text in between. The digest is that of
-        # the document's compact JSON form (keys sorted).
-        v, digest = _core.load_vehicle_dict(vehicle)
-        return v, ("vehicle", "python:dict", digest)
+        # the document's CBOR form (keys sorted), so the same content gives the same digest.
+        document, digest = _core.vehicle_dict_document(vehicle)
+        return _remembered(("dict", digest), lambda: _core.load_vehicle_document(document)), ("vehicle", "python:dict", digest)
+    is_path = isinstance(vehicle, (str, os.PathLike)) and not is_json_text(vehicle)
+    if is_path:
+        known = _settled_digest(vehicle)
+        if known is not None and ("bytes", known) in _LOADED_VEHICLES:
+            return _LOADED_VEHICLES[("bytes", known)], ("vehicle", path_label(vehicle), known)
+        before = _file_state(vehicle)
     text, source = vehicle_input(vehicle)
     digest = _core.sha256_hex(text)
-    # The same bytes give the same vehicle (a _core.Vehicle is immutable): a loop that simulates one
-    # file many times parses and validates it once. Keyed by the SHA-256 of the bytes read this call,
-    # so a file changed on disk is read anew. Failures are not kept: they raise each time.
-    found = _LOADED_VEHICLES.get(digest)
+    if is_path:
+        _remember_digest(vehicle, before, digest)
+    # The bytes as they are: the C++ reader checks the encoding (docs/robustness.md, rule 7).
+    return _remembered(("bytes", digest), lambda: _core.load_vehicle_json(text)), ("vehicle", source, digest)
+
+
+# A vehicle file's digest is kept with the file system's record of the file (device, inode, size,
+# modification and status-change times): a loop over one file then neither reads nor hashes it again.
+# Every write to a file sets its status-change time, so a changed file is read anew. An entry is made
+# only when the file was unchanged during the read and both its times were at least _SETTLED_NS
+# before it (git's rule for "racy" files): a write within the clock tick of the read could otherwise
+# leave the times as they were.
+_SETTLED_NS = 2_000_000_000
+_FILE_DIGESTS: dict = {}  # path (bytes) -> (file state, digest), oldest first
+
+
+def _file_state(path) -> tuple | None:
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+
+
+def _settled_digest(path) -> str | None:
+    try:
+        key = os.fsencode(os.fspath(path))
+    except (TypeError, ValueError):
+        return None
+    entry = _FILE_DIGESTS.get(key)
+    if entry is None:
+        return None
+    state = _file_state(path)
+    return entry[1] if state is not None and state == entry[0] else None
+
+
+def _remember_digest(path, before, digest: str) -> None:
+    if before is None or _file_state(path) != before:
+        return
+    if max(before[3], before[4]) > time.time_ns() - _SETTLED_NS:
+        return
+    if len(_FILE_DIGESTS) >= 256:
+        _FILE_DIGESTS.pop(next(iter(_FILE_DIGESTS)))
+    _FILE_DIGESTS[os.fsencode(os.fspath(path))] = (before, digest)
+
+
+def _remembered(key: tuple[str, str], load):
+    """The vehicle loaded from the content with this digest (a _core.Vehicle is immutable): a loop
+    that simulates one file or dict many times validates it once. The digest is taken anew each
+    call, so a file changed on disk or a dict changed in place is loaded anew. Failures are not
+    kept: they raise each time."""
+    found = _LOADED_VEHICLES.get(key)
     if found is None:
-        # The bytes as they are: the C++ reader checks the encoding (docs/robustness.md, rule 7).
-        found = _core.load_vehicle_json(text)
+        found = load()
         if len(_LOADED_VEHICLES) >= 64:
             _LOADED_VEHICLES.pop(next(iter(_LOADED_VEHICLES)))
-        _LOADED_VEHICLES[digest] = found
-    return found, ("vehicle", source, digest)
+        _LOADED_VEHICLES[key] = found
+    return found
 
 
-_LOADED_VEHICLES: dict = {}  # SHA-256 of a vehicle file's bytes -> the vehicle loaded from them (oldest first)
+_LOADED_VEHICLES: dict = {}  # ("bytes"|"dict", SHA-256) -> the vehicle loaded from that content (oldest first)
 
 
 def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:

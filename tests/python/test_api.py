@@ -205,3 +205,81 @@ def test_a_vehicle_file_changed_between_runs_is_read_anew(tmp_path):
     heavier = hes.simulate(path, record_steps=False)
     assert heavier.document["inputs"][0]["sha256"] != first.document["inputs"][0]["sha256"]
     assert heavier.summary["fuel_g"] > first.summary["fuel_g"]
+
+
+def test_a_vehicle_dict_is_known_by_its_content():
+    # A dict's digest is that of its content (SHA-256 of the document's CBOR form), not of the
+    # object: key order does not change it, a changed value does, and a dict edited in place
+    # between runs is loaded anew (the loaded vehicles are kept by that digest).
+    d = json.loads(hes.api.default_vehicle_text())
+    first = hes.simulate(d, record_steps=False)
+    reordered = {k: d[k] for k in reversed(list(d))}
+    assert hes.simulate(reordered, record_steps=False).document["inputs"][0] == first.document["inputs"][0]
+    d["vehicle"]["curb_mass_kg"] += 2000.0
+    heavier = hes.simulate(d, record_steps=False)
+    assert heavier.document["inputs"][0]["sha256"] != first.document["inputs"][0]["sha256"]
+    assert heavier.summary["fuel_g"] > first.summary["fuel_g"]
+    d["vehicle"]["curb_mass_kg"] -= 2000.0  # back: the first content, digest and result again
+    back = hes.simulate(d, record_steps=False)
+    assert back.document == first.document
+
+
+def test_input_digests_agree_between_the_python_and_cpp_front_ends(tmp_path):
+    # hes.simulate takes an input's digest with hashlib, `hes run` (the C++ core) with its own
+    # SHA-256 (FIPS 180-4 vectors in tests/cpp/test_run.cpp): the same file must get the same
+    # digest. The vehicle file is padded with trailing blanks to lengths around the 64-byte block
+    # and the 56-byte padding edge, where a SHA-256 implementation goes wrong if it does.
+    import hashlib
+
+    import hes.cli
+
+    text = hes._core.default_vehicle_json().rstrip()
+    for tail in (55, 56, 57, 63, 64, 65):
+        data = text + b" " * ((tail - len(text)) % 64)
+        path = tmp_path / f"v{tail}.json"
+        path.write_bytes(data)
+        out = tmp_path / f"out{tail}"
+        assert hes.cli.main(["run", str(path), "--out", str(out), "--no-steps"]) == 0
+        by_cpp = json.loads((out / "summary.json").read_text())["inputs"][0]["sha256"]
+        by_python = hes.simulate(path, record_steps=False).document["inputs"][0]["sha256"]
+        assert by_cpp == by_python == hashlib.sha256(data).hexdigest(), tail
+
+
+def _counting_reads(monkeypatch):
+    reads = []
+    real = hes.api._read
+    monkeypatch.setattr(hes.api, "_read", lambda p, role: reads.append(p) or real(p, role))
+    return reads
+
+
+def test_a_settled_vehicle_file_is_read_once_until_it_changes(tmp_path, monkeypatch):
+    # The file's digest is kept with its state (inode, size, times) once its times are settled;
+    # a write changes the times, even one that keeps the size, and the file is read anew.
+    import time
+
+    monkeypatch.setattr(hes.api, "_SETTLED_NS", -10**18)  # every file counts as settled: a test cannot wait 2 s
+    reads = _counting_reads(monkeypatch)
+    d = json.loads(hes.api.default_vehicle_text())
+    path = tmp_path / "v.json"
+    path.write_text(json.dumps(d))
+    first = hes.simulate(path, record_steps=False)
+    again = hes.simulate(path, record_steps=False)
+    assert len(reads) == 1 and again.document == first.document
+    time.sleep(0.05)  # past the file system clock's tick
+    d["vehicle"]["curb_mass_kg"] += 2000.0  # 6000.0 -> 8000.0: the same length
+    path.write_text(json.dumps(d))
+    heavier = hes.simulate(path, record_steps=False)
+    assert len(reads) == 2
+    assert heavier.document["inputs"][0]["sha256"] != first.document["inputs"][0]["sha256"]
+    assert heavier.summary["fuel_g"] > first.summary["fuel_g"]
+
+
+def test_a_vehicle_file_written_just_now_is_read_on_every_run(tmp_path, monkeypatch):
+    # A file changed within the last 2 s may change again within one clock tick without its times
+    # moving (git's "racy" files): its digest is not kept, so each run reads and hashes it.
+    reads = _counting_reads(monkeypatch)
+    path = tmp_path / "v.json"
+    path.write_text(hes.api.default_vehicle_text())
+    hes.simulate(path, record_steps=False)
+    hes.simulate(path, record_steps=False)
+    assert len(reads) == 2

@@ -38,7 +38,11 @@ def _read(path: os.PathLike | str, role: str) -> bytes:
         _core.raise_input_error(f"{role} file", "empty path")
     shown = path_label(path)
     try:
-        with open(path, "rb") as f:
+        # Opened without blocking, as the C++ reader opens: a FIFO with no writer must not hang the
+        # open (it then reads as empty); reads block again so a pipe that is written is read to its end.
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        with os.fdopen(fd, "rb") as f:
+            os.set_blocking(fd, True)
             data = f.read(MAX_INPUT_BYTES + 1)  # never more: /dev/zero must not fill the memory
     except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
         _core.raise_input_error(f"{role} file", f'cannot open "{shown}" ({getattr(e, "strerror", None) or e})')

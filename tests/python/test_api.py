@@ -283,3 +283,19 @@ def test_a_vehicle_file_written_just_now_is_read_on_every_run(tmp_path, monkeypa
     hes.simulate(path, record_steps=False)
     hes.simulate(path, record_steps=False)
     assert len(reads) == 2
+
+
+def test_a_fifo_without_a_writer_is_bad_input_not_a_hang(tmp_path):
+    # Opened without blocking, as the C++ reader opens it: a named pipe no one writes reads as
+    # empty (refused), a directory is refused by name; run in a child so a regression cannot hang the suite.
+    import os
+    import subprocess
+    import sys
+
+    fifo = tmp_path / "v.json"
+    os.mkfifo(fifo)
+    code = ("import sys, hes\n"
+            "for kw in ({'vehicle': sys.argv[1]}, {'cycle': sys.argv[1]}, {'vehicle': sys.argv[2]}):\n"
+            "    try:\n        hes.simulate(**kw)\n    except hes.InputError as e:\n        print(e.field)\n")
+    p = subprocess.run([sys.executable, "-c", code, str(fifo), str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert p.stdout.split("\n")[:3] == ["vehicle file", "cycle", "vehicle file"], (p.stdout, p.stderr)

@@ -258,3 +258,137 @@ TEST(FullLoadFallback, LongClimbSettlesInOneGearWithoutHuntingOrStall) {
         }
     }
 }
+
+namespace {
+
+// The hand-check truck with an engine whose full load falls to 0 at its maximum speed, as real
+// engines' do (800 Nm flat 1000-1800 rpm, 0 at 2500 rpm; most power at 1800 rpm), and a manual
+// box (traction interruption 2 s with VECTO's strategy; the HES rules shift at once).
+json falling_full_load_manual_truck() {
+    json j = hes_test::simple_vehicle(6);
+    const std::vector<double> n{500, 1000, 1200, 1800, 2000, 2200, 2400, 2500}, t{500, 800, 800, 800, 700, 550, 250, 0};
+    json fl;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+        fl["speed_rpm"].push_back(n[i]);
+        fl["full_load_torque_nm"].push_back(t[i]);
+        fl["drag_torque_nm"].push_back(-60 - 0.02 * (n[i] - 500));
+    }
+    j["engine"]["full_load_curve"] = fl;
+    j["gearbox"]["type"] = "mt";
+    return j;
+}
+
+// The best full-load acceleration of that truck at v (m/s) on a grade, by hand: over the gears
+// whose engine speed lies between idle and maximum, the full-load power less aux through the gear
+// and axle efficiencies, less the road load (grade, rolling, air), over the mass with the wheels'
+// and the engine's inertia reflected to the wheel.
+double best_acceleration(double v, double grade) {
+    const double m = 12000, r = 0.5, rpm = kRpm, theta = std::atan(grade);
+    const std::vector<double> ratios{6.0, 3.6, 2.2, 1.5, 1.0, 0.8};
+    const std::vector<double> n{500, 1000, 1200, 1800, 2000, 2200, 2400, 2500}, t{500, 800, 800, 800, 700, 550, 250, 0};
+    auto full_load = [&](double w_rpm) {
+        for (std::size_t i = 0; i + 1 < n.size(); ++i)
+            if (w_rpm <= n[i + 1]) return t[i] + (t[i + 1] - t[i]) * (w_rpm - n[i]) / (n[i + 1] - n[i]);
+        return 0.0;
+    };
+    const double road = m * 9.81 * (std::sin(theta) + 0.007 * std::cos(theta)) + 0.5 * 1.188 * 6.0 * v * v;
+    double best = -1e9;
+    for (double i : ratios) {
+        const double w = v / r * 4.0 * i;
+        if (w < 600 * rpm || w > 2500 * rpm) continue;
+        const double eta = (i == 1.0 ? 0.99 : 0.97) * 0.96;
+        const double p = (full_load(w / rpm) * w - 2000.0) * eta;
+        best = std::max(best, (p / v - road) / (m + 40.0 / (r * r) + 3.0 * std::pow(i * 4.0 / r, 2)));
+    }
+    return best;
+}
+
+// The least time from v_a to v_b (km/h) at the best full-load acceleration (trapezoids in v).
+double least_time_s(double v_a_kmh, double v_b_kmh, double grade) {
+    const int steps = 2000;
+    const double a = v_a_kmh / 3.6, b = v_b_kmh / 3.6, h = (b - a) / steps;
+    double t = 0;
+    for (int k = 0; k < steps; ++k) t += 0.5 * h * (1 / best_acceleration(a + k * h, grade) + 1 / best_acceleration(a + (k + 1) * h, grade));
+    return t;
+}
+
+}  // namespace
+
+// A climb or an acceleration at full load ends in a gear that carries it and the gear comes back
+// up when the demand falls, for both strategies, with the engine's inertia in VECTO's end-of-step
+// scheme (0.5 s steps): a sprint wished at 5 m/s2 to 90 km/h on the flat, 90 km/h to 120 s, a 5 %
+// climb wished at 80 km/h for 10 min, then 80 km/h on the flat. Before the fix, the fallback's gear
+// choice judged a gear "with its inertia left out" by subtracting the inertia torque from the
+// solved engine torque; where the engine runs down fast (an upshift, or the braked end speeds the
+// search tries) the solved point motors on the drag curve, drag minus a large negative inertia
+// torque exceeded full load, so every gear but the lowest looked unable to carry: the HES rules'
+// sprint ended braked down into 3rd at the engine's maximum speed and stayed there (a stall 40 km/h
+// below the target). Physical facts asserted: the engine within its speed range; the times to
+// reach 89 km/h from 20 km/h and, after the climb, 79.5 km/h within 10 % (plus 1 s and, with
+// VECTO's strategy, the interruptions' time) of the least time the best full-load acceleration
+// allows (computed above by hand); on the climb the best steady speed any gear allows (within 1 %);
+// once back at 80 km/h, within 10 s the gear the strategy cruises in at 80 km/h, below its upshift
+// line.
+TEST(FullLoadFallback, SprintAndClimbOnAManualBoxRecoverTheGear) {
+    const hes::Vehicle v = hes::load_vehicle_json(falling_full_load_manual_truck().dump());
+    hes::CycleColumns c, cruise;
+    for (double t = 0; t <= 900 + 1e-9; t += 0.5) {
+        c.time_s.push_back(t);
+        c.speed_kmh.push_back(t < 120 ? std::min(18.0 * t, 90.0) : 80.0);
+        c.grade_percent.push_back(t >= 120 && t < 720 ? 5.0 : 0.0);
+        cruise.time_s.push_back(t), cruise.speed_kmh.push_back(80.0);
+    }
+    const hes::Cycle cycle = hes::build_cycle(c);
+    double best_climb = 0;  // the best steady speed on the climb
+    for (double vv = 5; vv < 30; vv += 0.001)
+        if (best_acceleration(vv, 0.05) >= 0) best_climb = vv;
+    for (const char* strategy : {"hes", "vecto"}) {
+        const auto p = hes::prepare(v, vecto_shift_options(strategy));
+        const hes::Result r = hes::simulate(*p, cycle, true);
+        const auto& s = r.steps;
+        const Eigen::Index n = s.rows();
+        const double ti = std::string(strategy) == "vecto" ? v.gearbox.traction_interruption_s : 0.0;
+        auto first_time = [&](double from_s, double kmh) {
+            for (Eigen::Index k = 0; k < n; ++k)
+                if (s(k, hes::kTime) > from_s && s(k, hes::kSpeed) >= kmh) return s(k, hes::kTime);
+            return 1e9;
+        };
+        auto interruptions = [&](double from_s, double to_s) {
+            int count = 0;
+            for (Eigen::Index k = 1; k < n; ++k)
+                if (s(k, hes::kTime) > from_s && s(k, hes::kTime) <= to_s && s(k, hes::kGear) == 0 && s(k - 1, hes::kGear) != 0) ++count;
+            return count;
+        };
+        for (Eigen::Index k = 0; k < n; ++k) {
+            ASSERT_LE(s(k, hes::kEngineSpeed), 2500.0 + 1e-6) << strategy << " step " << k;
+            if (s(k, hes::kTime) > 5) ASSERT_GT(s(k, hes::kSpeed), 20.0) << strategy << " stalled at step " << k;
+        }
+        // The sprint.
+        const double t20 = first_time(0, 20), t89 = first_time(0, 89);
+        const double least = least_time_s(20, 89, 0);
+        EXPECT_LE(t89 - t20, 1.1 * least + 1 + ti * interruptions(t20, t89)) << strategy << ": reached 89 km/h at " << t89 << " s";
+        // The climb: settled at the best steady speed.
+        const Eigen::Index k_end = 719 * 2;  // the step ending at 719.5 s
+        ASSERT_NEAR(s(k_end, hes::kTime), 719.5, 1e-9);
+        const double v_climb = s(k_end, hes::kSpeed);
+        EXPECT_NEAR(v_climb / 3.6, best_climb, 0.01 * best_climb) << strategy;
+        // Back up after the climb.
+        const double t_back = first_time(720, 79.5);
+        EXPECT_LE(t_back - 720, 1.1 * least_time_s(v_climb, 79.5, 0) + 1 + ti * interruptions(720, t_back)) << strategy;
+        const hes::Result rc = hes::simulate(*p, hes::build_cycle(cruise), true);
+        const int cruise_gear = static_cast<int>(rc.steps(rc.steps.rows() - 1, hes::kGear));
+        const Eigen::Index k_back = static_cast<Eigen::Index>(std::round((t_back + 10) * 2)) - 1;
+        ASSERT_LT(k_back, n);
+        for (Eigen::Index k = k_back; k < n; ++k) ASSERT_EQ(s(k, hes::kGear), cruise_gear) << strategy << " at " << s(k, hes::kTime) << " s";
+        const int g = cruise_gear;
+        const double w = s(n - 1, hes::kEngineSpeed) * kRpm;
+        if (std::string(strategy) == "hes") {
+            if (g < 6) EXPECT_LT(w / v.engine.rated_speed, v.gearbox.shift[g - 1].upshift_threshold);
+        } else {
+            const double t_in = s(n - 1, hes::kEngineTorque) - 2000.0 / w;
+            if (g < 6) EXPECT_FALSE(p->shift_polygons[g - 1].above_up(w, t_in));
+        }
+        EXPECT_NEAR(s(n - 1, hes::kSpeed), 80.0, 1e-6) << strategy;
+        EXPECT_NEAR(r.total.ledger_residual_kwh(), 0.0, 1e-9) << strategy;
+    }
+}

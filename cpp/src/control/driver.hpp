@@ -28,45 +28,76 @@
 
 namespace hes {
 
-// Whether the engine in this point is within its limits with its own inertia left out.
-inline bool within_limits_without_inertia(const OperatingPoint& q, double w_max) {
-    return q.clutch != kClutchOpen && q.engine_speed <= w_max * (1 + 1e-12) &&
-           q.engine_torque - q.p[kEngineInertia] / q.engine_speed <= q.full_load * (1 + 1e-12);
+// Whether `gear` carries the step from v0 to v1 with the engine's own inertia left out: the
+// point solved without the inertia torque (into q) is within full load and maximum speed, the
+// clutch closed or slipping. Leaving the inertia out of the solve (not subtracting it from a
+// solved point's torque) matters where the engine runs down fast: with the inertia the point
+// motors on the drag curve, and "drag torque minus inertia torque" is no demand of the wheels.
+inline bool carries_without_inertia(Powertrain& pt, const StepInput& in, double v1, int gear, OperatingPoint& q) {
+    pt.solve_into(q, in.v0, v1, in.dt, *in.grade, gear, /*engine_inertia=*/false);
+    return q.clutch != kClutchOpen && q.feasible;
+}
+
+// The end speed of this step the vehicle reaches rolling with no traction (the road loads at
+// the start speed, the vehicle's mass alone: a little lower than it rolls to, so every gear
+// whose engine speed range covers it needs no traction there). 0 when it would stop.
+inline double rolling_floor(Powertrain& pt, const StepInput& in) {
+    OperatingPoint r;
+    pt.solve_into(r, in.v0, in.v0, in.dt, *in.grade, 0);
+    const double resisting_n = -(r.p[kTractionShortfall] + r.p[kBrake]) / in.v0;  // > 0 uphill
+    if (resisting_n <= 0) return in.v0;
+    return std::max(0.0, in.v0 - resisting_n / pt.prepared().road.mass_kg * in.dt);
 }
 
 // The gear for a step the engine cannot deliver: the gear that reaches the highest end speed (up
 // to the wished v1) with the engine's own inertia left out -- the speed change a shift brings is a
-// one-step transient, not what the gear can sustain over the next seconds. Ties go to `current`,
-// then to the higher gear. Returns 0 when no gear turns at all.
+// one-step transient, not what the gear can sustain over the next seconds. A gear's reach is
+// sought between a speed it is known to carry and v1: the present speed (or the wished one, if
+// lower), else the speed the vehicle rolls to with no traction; a gear that carries neither (its
+// engine would over-speed there, or fall below idle with the clutch open) would need the brakes to
+// fit and is taken only when no gear qualifies (then from rest upwards, as before). Ties go to
+// `current`, then to the higher gear. Returns 0 when no gear turns at all.
 inline int carrying_gear(Powertrain& pt, const StepInput& in, double v1, int current, OperatingPoint& q) {
     constexpr int kIterations = 30;
     const int n = pt.gears();
-    const double w_max = pt.prepared().vehicle->engine.max_speed;
-    int best = 0;
-    double best_reach = -1;
-    auto ok = [&](double v, int g) {
-        pt.solve_into(q, in.v0, v, in.dt, *in.grade, g);
-        return within_limits_without_inertia(q, w_max);
-    };
-    auto consider = [&](int g) {
-        double reach;
-        if (ok(v1, g)) {
-            reach = v1;
-        } else {  // lo = 0 taken as reachable (braking): what counts is how far up the gear goes
-            double lo = 0, hi = v1;
-            for (int it = 0; it < kIterations; ++it) {
-                const double mid = 0.5 * (lo + hi);
-                if (ok(mid, g)) lo = mid;
-                else hi = mid;
-            }
-            reach = lo;
+    double v_floor = -1;  // rolling_floor(), computed when a gear needs it
+    auto reach_from = [&](int g, double lo, double hi) {
+        for (int it = 0; it < kIterations; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            if (carries_without_inertia(pt, in, mid, g, q)) lo = mid;
+            else hi = mid;
         }
-        if (reach > best_reach + 1e-9) best = g, best_reach = reach;
+        return lo;
     };
-    if (current >= 1 && current <= n) consider(current);
-    for (int g = n; g >= 1; --g)
-        if (g != current) consider(g);
-    return best;
+    // The gear's reach from a speed it carries; -1 where it carries neither v1, the present speed
+    // nor the rolling floor.
+    auto reach = [&](int g) {
+        if (carries_without_inertia(pt, in, v1, g, q)) return v1;
+        if (!(in.v0 > 0)) return -1.0;
+        if (v1 > in.v0 && carries_without_inertia(pt, in, in.v0, g, q)) return reach_from(g, in.v0, v1);
+        const double v_hold = std::min(in.v0, v1);
+        if (v_floor < 0) v_floor = rolling_floor(pt, in);
+        if (v_floor < v_hold && (v_floor <= 0 || carries_without_inertia(pt, in, v_floor, g, q)))
+            return reach_from(g, v_floor, v_hold);
+        return -1.0;
+    };
+    auto choose = [&](auto&& reach_of) {
+        int best = 0;
+        double best_reach = -1;
+        auto consider = [&](int g) {
+            const double r = reach_of(g);
+            if (r >= 0 && r > best_reach + 1e-9) best = g, best_reach = r;
+        };
+        if (current >= 1 && current <= n) consider(current);
+        for (int g = n; g >= 1; --g)
+            if (g != current) consider(g);
+        return best;
+    };
+    const int g = choose(reach);
+    if (g != 0) return g;
+    // No gear carries a speed it can reach without braking (or the vehicle drives off from rest):
+    // the reach from rest, lo = 0 taken as reachable.
+    return choose([&](int h) { return reach_from(h, 0.0, v1); });
 }
 
 // The highest end speed in [0, v1] that `gear` delivers this step (engine inertia as it will be),

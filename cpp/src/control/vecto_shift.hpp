@@ -261,8 +261,7 @@ private:
     // its engine inertia left out (as carrying_gear judges it).
     bool carries(Powertrain& s, const StepInput& in, double v1, int g, OperatingPoint& q) {
         const double v_eval = in.v0 > 0.5 ? std::min(v1, in.v0) : v1;
-        s.solve_into(q, in.v0, v_eval, in.dt, *in.grade, g);
-        return within_limits_without_inertia(q, e_.max_speed);
+        return carries_without_inertia(s, in, v_eval, g, q);
     }
 
     // A step of traction interruption: gear 0, the wished end speed if the road loads decelerate

@@ -54,8 +54,11 @@ public:
         return op;
     }
 
-    // solve() into an existing point (the hot path: no copy of the point).
-    void solve_into(OperatingPoint& op, double v0, double v1, double dt, const Slope& grade, int gear) {
+    // solve() into an existing point (the hot path: no copy of the point). With engine_inertia
+    // false the engine's own inertia is left out (no torque for its speed change): what a gear
+    // can sustain, not the one-step transient of a shift (the full-load fallback's gear choice).
+    void solve_into(OperatingPoint& op, double v0, double v1, double dt, const Slope& grade, int gear,
+                    bool engine_inertia = true) {
         StepKinematics k;
         k.v0 = v0, k.v1 = v1, k.dt = dt;
         k.vm = 0.5 * (v0 + v1);
@@ -104,7 +107,8 @@ public:
         const double torque_factor = cl.torque_factor;
         const double w_e = op.engine_speed;
         const double t_aux = p_.engine.aux_power_w / w_e;
-        const double t_inertia = engine_inertia_torque(p_.engine, w_e, st_.history.speed, dt, cl.engine_acceleration);
+        const double t_inertia =
+            engine_inertia ? engine_inertia_torque(p_.engine, w_e, st_.history.speed, dt, cl.engine_acceleration) : 0.0;
         engine_torque_limits(p_.engine, w_e, cur, op.full_load, op.drag);
 
         double t_brake = 0;

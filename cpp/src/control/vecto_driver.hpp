@@ -268,6 +268,39 @@ public:
         return op;
     }
 
+    // The highest end speed up to v1 that `gear` delivers over this step's distance (engine
+    // inertia included): the full-load ride of a shift strategy that keeps its gear (VECTO's,
+    // notes 6.5), solved as every other point of this driver is, with dt = 2 ds / (v0 + v1). A
+    // strategy that searched the end speed with the step's time fixed would drive a point whose
+    // acceleration is not the step's (the recorded step is longer when it ends slower). false
+    // (v1 and op untouched) when not even the lowest end speed is deliverable.
+    bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op) {
+        OperatingPoint q;
+        const double v = full_load_speed(pt, in, gear, v1, q);
+        if (v >= 0) {
+            v1 = v, op = q;
+            pt.set_step_dt(2 * ds_ / std::max(in.v0 + v1, 1e-6));
+            return true;
+        }
+        // No full-load point above the .vacc deceleration: bisection from rest (or a crawl).
+        double lo = in.v0 > 0 ? 0.0 : 0.05, hi = v1;
+        solve_over_step(pt, in, lo, gear, q);
+        if (!q.feasible) {
+            pt.set_step_dt(2 * ds_ / std::max(in.v0 + v1, 1e-6));
+            return false;
+        }
+        OperatingPoint at_lo = q;
+        for (int it = 0; it < 40 && hi - lo > 1e-7; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            solve_over_step(pt, in, mid, gear, q);
+            if (q.feasible) lo = mid, at_lo = q;
+            else hi = mid;
+        }
+        v1 = lo, op = at_lo;
+        pt.set_step_dt(2 * ds_ / std::max(in.v0 + v1, 1e-6));
+        return true;
+    }
+
     std::size_t row() const { return row_; }
 
 private:

@@ -67,7 +67,7 @@ private:
         const double t0 = in.t0, v0 = in.v0, dt = in.dt;
         if (next_gear_ != 0) {  // in a traction interruption
             if (t0 + 0.5 * dt < engage_at_ - 1e-9) {
-                roll(s, in, v1, op);
+                roll(s, driver, in, v1, op);
                 return false;
             }
             gear_ = engage(s, in, v1, next_gear_);
@@ -106,17 +106,17 @@ private:
         // delivers it, else VECTO's full-load ride in the gear (notes 6.5); the polygons judge
         // that point, so a climb shifts down as the speed falls.
         bool reduced = false;
-        if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op);
+        if (!op.feasible) reduced = full_load_ride(s, driver, in, gear_, v1, op);
         int g;
         const double v_wish = wished_speed(driver, s, in, v1);
         if (v_wish != v1) {
             double v_dec = v_wish;
             OperatingPoint dec;
             s.solve_into(dec, v0, v_dec, dt, *in.grade, gear_);
-            if (!dec.feasible) reduce_speed_in_gear(s, in, gear_, v_dec, dec);
-            g = choose(s, in, v_dec, dec);
+            if (!dec.feasible) full_load_ride(s, driver, in, gear_, v_dec, dec);
+            g = choose(s, over_step(driver, in, v_dec), v_dec, dec);
         } else {
-            g = choose(s, in, v1, op);
+            g = choose(s, over_step(driver, in, v1), v1, op);
         }
         bool shifted = false;
         if (g != gear_) {
@@ -124,14 +124,14 @@ private:
                 shifted = true;
                 gear_ = g;
                 engaged_at_ = t0;
-                s.solve_into(op, v0, v1, dt, *in.grade, gear_);
-                if (!op.feasible) reduced = reduce_speed_in_gear(s, in, gear_, v1, op);
+                s.solve_into(op, v0, v1, over_step(driver, in, v1).dt, *in.grade, gear_);
+                if (!op.feasible) reduced = full_load_ride(s, driver, in, gear_, v1, op);
             } else {
                 last_gear_ = gear_;
                 gear_ = 0;
                 next_gear_ = g;
                 engage_at_ = t0 + ti_;
-                roll(s, in, v1, op);
+                roll(s, driver, in, v1, op);
                 return true;
             }
         }
@@ -175,6 +175,12 @@ private:
     struct offers_wish<D, std::void_t<decltype(std::declval<const D&>().wished_speed(std::declval<Powertrain&>(),
                                                                                       std::declval<const StepInput&>(), 0.0))>>
         : std::true_type {};
+    // Whether the driver steps by distance (VectoDriver: a step's dt follows from its end speed).
+    template <class D, class = void>
+    struct steps_by_distance : std::false_type {};
+    template <class D>
+    struct steps_by_distance<D, std::void_t<decltype(std::declval<const D&>().step_distance())>> : std::true_type {};
+
     template <class Driver>
     static double wished_speed(const Driver& d, Powertrain& s, const StepInput& in, double v1) {
         if constexpr (offers_wish<Driver>::value) return d.wished_speed(s, in, v1);
@@ -264,9 +270,33 @@ private:
         return carries_without_inertia(s, in, v_eval, g, q);
     }
 
+    // The step as solved at the end speed v: its time, or over its distance where the driver steps
+    // by distance (dt = 2 ds / (v0 + v)), so a point at a reduced end speed is the step's own.
+    template <class Driver>
+    static StepInput over_step(const Driver& driver, const StepInput& in, double v) {
+        StepInput at = in;
+        if constexpr (steps_by_distance<Driver>::value) at.dt = 2 * driver.step_distance() / std::max(in.v0 + v, 1e-6);
+        return at;
+    }
+
+    // The full-load ride in `gear` (notes 6.5): the highest end speed up to v1 the gear delivers;
+    // over the step's distance where the driver steps by distance (dt = 2 ds / (v0 + v1), as the
+    // loop records the step), else over the step's time.
+    template <class Driver>
+    static bool full_load_ride(Powertrain& s, Driver& driver, const StepInput& in, int gear, double& v1, OperatingPoint& op) {
+        if constexpr (steps_by_distance<Driver>::value) return driver.reduce_speed_in_gear(s, in, gear, v1, op);
+        else return reduce_speed_in_gear(s, in, gear, v1, op);
+    }
+
     // A step of traction interruption: gear 0, the wished end speed if the road loads decelerate
-    // the vehicle at least that much (the brakes take the rest), else the speed it rolls to.
-    void roll(Powertrain& s, const StepInput& in, double& v1, OperatingPoint& op) {
+    // the vehicle at least that much (the brakes take the rest), else the speed it rolls to; over
+    // the step's distance where the driver steps by distance (VectoDriver::roll), else its time.
+    template <class Driver>
+    void roll(Powertrain& s, Driver& driver, const StepInput& in, double& v1, OperatingPoint& op) {
+        if constexpr (steps_by_distance<Driver>::value) {  // over the step's distance, as the driver solves
+            op = driver.roll(s, in, v1, v1);
+            return;
+        }
         constexpr int kIterations = 40;
         s.solve_into(op, in.v0, v1, in.dt, *in.grade, 0);
         if (op.p[kTractionShortfall] >= 0) return;

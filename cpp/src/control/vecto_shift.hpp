@@ -67,7 +67,7 @@ private:
         const double t0 = in.t0, v0 = in.v0, dt = in.dt;
         if (next_gear_ != 0) {  // in a traction interruption
             if (t0 + 0.5 * dt < engage_at_ - 1e-9) {
-                roll(s, in, v1, op);
+                roll(s, driver, in, v1, op);
                 return false;
             }
             gear_ = engage(s, in, v1, next_gear_);
@@ -106,17 +106,17 @@ private:
         // delivers it, else VECTO's full-load ride in the gear (notes 6.5); the polygons judge
         // that point, so a climb shifts down as the speed falls.
         bool reduced = false;
-        if (!op.feasible) reduced = reduce_in_gear(s, in, v1, op);
+        if (!op.feasible) reduced = full_load_ride(s, driver, in, v1, op);
         int g;
         const double v_wish = wished_speed(driver, s, in, v1);
         if (v_wish != v1) {
             double v_dec = v_wish;
             OperatingPoint dec;
             s.solve_into(dec, v0, v_dec, dt, *in.grade, gear_);
-            if (!dec.feasible) reduce_speed_in_gear(s, in, gear_, v_dec, dec, true);
-            g = choose(s, in, v_dec, dec);
+            if (!dec.feasible) full_load_ride(s, driver, in, v_dec, dec, false);
+            g = choose(s, over_step(driver, in, v_dec), v_dec, dec);
         } else {
-            g = choose(s, in, v1, op);
+            g = choose(s, over_step(driver, in, v1), v1, op);
         }
         bool shifted = false;
         if (g != gear_) {
@@ -124,14 +124,14 @@ private:
                 shifted = true;
                 gear_ = g;
                 engaged_at_ = t0;
-                s.solve_into(op, v0, v1, dt, *in.grade, gear_);
-                if (!op.feasible) reduced = reduce_in_gear(s, in, v1, op);
+                s.solve_into(op, v0, v1, over_step(driver, in, v1).dt, *in.grade, gear_);
+                if (!op.feasible) reduced = full_load_ride(s, driver, in, v1, op);
             } else {
                 last_gear_ = gear_;
                 gear_ = 0;
                 next_gear_ = g;
                 engage_at_ = t0 + ti_;
-                roll(s, in, v1, op);
+                roll(s, driver, in, v1, op);
                 return true;
             }
         }
@@ -175,6 +175,12 @@ private:
     struct offers_wish<D, std::void_t<decltype(std::declval<const D&>().wished_speed(std::declval<Powertrain&>(),
                                                                                       std::declval<const StepInput&>(), 0.0))>>
         : std::true_type {};
+    // Whether the driver steps by distance (VectoDriver: a step's dt follows from its end speed).
+    template <class D, class = void>
+    struct steps_by_distance : std::false_type {};
+    template <class D>
+    struct steps_by_distance<D, std::void_t<decltype(std::declval<const D&>().step_distance())>> : std::true_type {};
+
     template <class Driver>
     static double wished_speed(const Driver& d, Powertrain& s, const StepInput& in, double v1) {
         if constexpr (offers_wish<Driver>::value) return d.wished_speed(s, in, v1);
@@ -247,15 +253,6 @@ private:
         return g;
     }
 
-    // The full-load ride in the engaged gear (driver.hpp), its search started from the previous
-    // step's full-load acceleration where that step rode full load in the same gear.
-    bool reduce_in_gear(Powertrain& s, const StepInput& in, double& v1, OperatingPoint& op) {
-        const bool warm = reduced_gear_ == gear_ && reduced_k_ + 1 == in.k;
-        const bool ok = reduce_speed_in_gear(s, in, gear_, v1, op, true, warm ? reduced_a_ : std::numeric_limits<double>::quiet_NaN());
-        if (ok) reduced_gear_ = gear_, reduced_k_ = in.k, reduced_a_ = (v1 - in.v0) / in.dt;
-        return ok;
-    }
-
     // VECTO's PT1 full load (notes 4.7): the stationary power approached from the previous step's
     // power with the time constant at this speed over the previous step's length, at least the
     // full-load power at idle.
@@ -270,13 +267,46 @@ private:
     // its engine inertia left out (as carrying_gear judges it).
     bool carries(Powertrain& s, const StepInput& in, double v1, int g, OperatingPoint& q) {
         const double v_eval = in.v0 > 0.5 ? std::min(v1, in.v0) : v1;
-        s.solve_into(q, in.v0, v_eval, in.dt, *in.grade, g);
-        return within_limits_without_inertia(q, e_.max_speed);
+        return carries_without_inertia(s, in, v_eval, g, q);
+    }
+
+    // The step as solved at the end speed v: its time, or over its distance where the driver steps
+    // by distance (dt = 2 ds / (v0 + v)), so a point at a reduced end speed is the step's own.
+    template <class Driver>
+    static StepInput over_step(const Driver& driver, const StepInput& in, double v) {
+        StepInput at = in;
+        if constexpr (steps_by_distance<Driver>::value) at.dt = 2 * driver.step_distance() / std::max(in.v0 + v, 1e-6);
+        return at;
+    }
+
+    // The full-load ride in the engaged gear (notes 6.5), op already solved at v1: the highest end
+    // speed up to v1 the gear delivers; over the step's distance where the driver steps by distance
+    // (dt = 2 ds / (v0 + v1), as the loop records the step), else over the step's time, the search
+    // (driver.hpp) started from the previous step's full-load acceleration where that step rode
+    // full load in the same gear (`remember`: this ride is the step's, not a trial's).
+    template <class Driver>
+    bool full_load_ride(Powertrain& s, Driver& driver, const StepInput& in, double& v1, OperatingPoint& op,
+                        bool remember = true) {
+        if constexpr (steps_by_distance<Driver>::value) {
+            return driver.reduce_speed_in_gear(s, in, gear_, v1, op);
+        } else {
+            if (!remember) return reduce_speed_in_gear(s, in, gear_, v1, op, true);
+            const bool warm = reduced_gear_ == gear_ && reduced_k_ + 1 == in.k;
+            const bool ok = reduce_speed_in_gear(s, in, gear_, v1, op, true, warm ? reduced_a_ : std::numeric_limits<double>::quiet_NaN());
+            if (ok) reduced_gear_ = gear_, reduced_k_ = in.k, reduced_a_ = (v1 - in.v0) / in.dt;
+            return ok;
+        }
     }
 
     // A step of traction interruption: gear 0, the wished end speed if the road loads decelerate
-    // the vehicle at least that much (the brakes take the rest), else the speed it rolls to.
-    void roll(Powertrain& s, const StepInput& in, double& v1, OperatingPoint& op) {
+    // the vehicle at least that much (the brakes take the rest), else the speed it rolls to; over
+    // the step's distance where the driver steps by distance (VectoDriver::roll), else its time.
+    template <class Driver>
+    void roll(Powertrain& s, Driver& driver, const StepInput& in, double& v1, OperatingPoint& op) {
+        if constexpr (steps_by_distance<Driver>::value) {  // over the step's distance, as the driver solves
+            op = driver.roll(s, in, v1, v1);
+            return;
+        }
         s.solve_into(op, in.v0, v1, in.dt, *in.grade, 0);
         if (op.p[kTractionShortfall] >= 0) return;
         // The end speed where the road loads alone decelerate the vehicle (boundary.hpp): the

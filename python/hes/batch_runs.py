@@ -40,7 +40,7 @@ try:  # parses the summary documents about 3.5x faster than json; the numbers ar
     from orjson import loads as _loads
 except ImportError:  # pragma: no cover - orjson is optional
     _loads = json.loads
-from .api import is_json_text, load_cycle, vehicle_input
+from .api import _read, is_json_text, load_cycle, vehicle_input
 
 OVERRIDE_KEYS = ("cda_m2", "rolling_resistance_coefficient", "final_drive_ratio")
 RUN_KEYS = ("run_id", "vehicle", "cycle", "payload_fraction", "passengers", "model") + OVERRIDE_KEYS
@@ -56,10 +56,13 @@ def _error(field: str, reason: str):
     _core.raise_input_error(field, reason)
 
 
-def _missing(value: Any) -> bool:
+def _missing(value: Any, nan_is_missing: bool = True) -> bool:
+    """Whether a run key counts as not given: None or an empty text; NaN only in a DataFrame's row
+    (pandas' mark of an empty cell). A NaN given in a run dict is a value, and refused as one: a
+    NaN loading taken as "not given" would run the file's loading without a word."""
     if value is None:
         return True
-    if isinstance(value, float) and math.isnan(value):
+    if nan_is_missing and isinstance(value, float) and math.isnan(value):
         return True
     return isinstance(value, str) and value.strip() == ""
 
@@ -117,7 +120,7 @@ def _label(value, fallback):
 _RUN_KEY_SET = frozenset(RUN_KEYS)
 
 
-def _parse_row(i, row, base_dir, field_of) -> tuple:
+def _parse_row(i, row, base_dir, field_of, nan_is_missing=True) -> tuple:
     """One run's row checked for shape: (vehicle, cycle, payload_fraction, passengers, model,
     overrides, run_id or None, the key columns of its result row with run_id None)."""
     if not isinstance(row, Mapping):
@@ -127,7 +130,7 @@ def _parse_row(i, row, base_dir, field_of) -> tuple:
         _error(field_of(i, str(unknown[0])), "unknown run key; known: " + ", ".join(RUN_KEYS))
     get = dict.fromkeys(RUN_KEYS)
     for k, v in row.items():
-        if not _missing(v):
+        if not _missing(v, nan_is_missing):
             get[k] = v
     vehicle = get["vehicle"]
     if vehicle is not None and not isinstance(vehicle, (str, os.PathLike, Mapping)):
@@ -169,7 +172,8 @@ def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> 
     relative paths resolve against `base_dir` when given. A row object given several times (a
     list such as [run] * n) is checked once; its specs share the parsed values."""
     field_of = field_of or (lambda i, key: f"runs[{i}].{key}" if key else f"runs[{i}]")
-    if isinstance(runs, pd.DataFrame):
+    from_frame = isinstance(runs, pd.DataFrame)
+    if from_frame:
         rows = runs.to_dict("records")
     elif isinstance(runs, Mapping):
         _error("runs", "must be a list of runs or a DataFrame, got a single mapping (use [run] or hes.sweep)")
@@ -182,7 +186,7 @@ def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> 
     for i, row in enumerate(rows):
         parsed = parsed_by_row.get(id(row))
         if parsed is None:
-            parsed = parsed_by_row[id(row)] = _parse_row(i, row, base_dir, field_of)
+            parsed = parsed_by_row[id(row)] = _parse_row(i, row, base_dir, field_of, from_frame)
         vehicle, cycle, pf, pax, model, overrides, run_id, template = parsed
         run_id = str(i) if run_id is None else run_id
         given = template.copy()
@@ -243,12 +247,10 @@ class _Inputs:
                              ("cycle", "embedded:" + _core.default_cycle_name(), _core.sha256_hex(text)))
                 elif isinstance(cycle, (str, os.PathLike)):
                     source = os.fspath(cycle)
-                    try:
-                        with open(source, "rb") as f:
-                            text = f.read()
-                    except OSError as e:
-                        raise _input_error("cycle file", f'cannot open "{source}" ({e.strerror})')
-                    found = (("csv", text.decode("utf-8", errors="replace"), "cycle"), ("cycle", source, _core.sha256_hex(text)))
+                    # hes.simulate's reader (size limit, no wait on a FIFO) and its bytes as read: the
+                    # core refuses text that is not UTF-8, as every other front end does.
+                    text = _read(source, "cycle")
+                    found = (("csv", text, "cycle"), ("cycle", source, _core.sha256_hex(text)))
                 else:
                     _, record = load_cycle(cycle)  # checks the columns and gives the digest of what runs
                     columns = {k: cycle[k] for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "phase", "gear")
@@ -315,7 +317,7 @@ def _prepared_vehicle(key, texts, cache=None):
 
     def build():
         # The loaded vehicle, shared by its presets, sits in the same cache under its own key.
-        vehicle = _cached(cache, None, vkey, lambda: _core.load_vehicle_json(text.decode("utf-8", errors="replace")))
+        vehicle = _cached(cache, None, vkey, lambda: _core.load_vehicle_json(text))  # bytes: the core checks UTF-8
         if isinstance(vehicle, Exception):
             raise vehicle
         return _core.prepare(vehicle, ("vehicle", source, sha), _WHTC_WITHOUT_PHASE, model, [])

@@ -475,3 +475,27 @@ def test_a_row_object_given_several_times_gives_the_rows_of_distinct_equal_rows(
     assert list(shared["status"]) == ["error", "ok", "error", "ok", "ok"]
     assert shared["error"][2] == "payload_fraction: must lie in [0, 1], got 2"
     assert shared["co2_g_per_km"][1] == shared["co2_g_per_km"][3] != shared["co2_g_per_km"][4]
+
+
+def test_batch_refuses_what_hes_simulate_refuses(tmp_path):
+    # The same inputs through hes.batch and hes.simulate: files that are not UTF-8 and a NaN
+    # loading in a run dict (not "not given": that would run the file's loading without a word)
+    # are error rows with hes.simulate's message; a NaN in a DataFrame's cell is an empty cell.
+    text = hes.api.default_vehicle_text()
+    latin1 = tmp_path / "latin1.json"
+    latin1.write_bytes(text.replace('"name": "', '"name": "\xe9', 1).encode("latin-1"))
+    cycle = tmp_path / "latin1.csv"
+    cycle.write_bytes(hes.api.default_cycle_text().replace("urban", "urb\xe9", 1).encode("latin-1"))
+    runs = [{"vehicle": str(latin1)}, {"cycle": str(cycle)}, {"payload_fraction": float("nan")}]
+    df = hes.batch(runs, workers=1)
+    assert list(df["status"]) == ["error"] * 3, df["error"].tolist()
+    for run, error in zip(runs, df["error"]):
+        with pytest.raises(hes.InputError) as e:
+            hes.simulate(**run)
+        assert error == f"{e.value.field}: {e.value.reason}"
+    with pytest.raises(hes.InputError) as e:  # a passenger count that is not whole: the batch's shape check
+        hes.batch([{"passengers": 1}, {"passengers": float("nan")}])
+    assert e.value.field == "runs[1].passengers"
+    frame = hes.batch(pd.DataFrame({"payload_fraction": [0.5, float("nan")]}), workers=1)
+    assert list(frame["status"]) == ["ok", "ok"]
+    assert frame["co2_g_per_km"][1] == hes.simulate(record_steps=False).summary["co2_g_per_km"]

@@ -28,6 +28,10 @@ using json = nlohmann::ordered_json;
 
 namespace {
 
+// Below this distance the text summary shows 0.000 km: it gives grams per hour instead of per km,
+// and a run that moves so little has a warning (docs/robustness.md, rule 10).
+constexpr double kShownKm = 0.0005;
+
 double nan_if(bool missing, double v) { return missing ? std::numeric_limits<double>::quiet_NaN() : v; }
 
 // Eq. 20 with HC and CO neglected, km/L = SW_carbon / (0.273 CO2 g/km), with the CO2 of the
@@ -274,6 +278,12 @@ std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Re
         std::snprintf(buf, sizeof buf,
                       "cycle.speed_kmh: the trace never moves: no per-km figures; %.4g g CO2 in %.4g s (%.4g g/h)", s.co2_g,
                       s.duration_s, hours > 0 ? s.co2_g / hours : 0.0);
+        w.push_back(buf);
+    } else if (s.distance_km < kShownKm) {  // moves, but less than the text summary shows (0.000 km)
+        std::snprintf(buf, sizeof buf,
+                      "cycle.speed_kmh: the vehicle moves only %.3g m: per-km figures mean nothing; %.4g g CO2 in %.4g s "
+                      "(%.4g g/h)",
+                      s.distance_km * 1e3, s.co2_g, s.duration_s, hours > 0 ? s.co2_g / hours : 0.0);
         w.push_back(buf);
     } else if (s.distance_km * 1e3 < 0.5 * trace_m) {
         std::snprintf(buf, sizeof buf,
@@ -682,21 +692,22 @@ std::string summary_text(const RunOutput& out) {
     }
     auto line = [&](const Summary& p, const char* label) {
         const double d = p.distance_km;
-        if (d > 0) {
+        if (d >= kShownKm) {
             std::snprintf(buf, sizeof buf,
                           "  %-9s %8.1f s %8.3f km %6.1f km/h  fuel %7.2f g/km  CO2 %7.2f g/km  reduced-speed %5.1f s\n", label,
                           p.duration_s, d, p.mean_speed_kmh, p.fuel_g / d, p.co2_g / d, p.reduced_speed_time_s);
-        } else {  // no distance: per-km figures do not exist; the grams per hour do
+        } else {  // no distance to show: per-km figures do not exist or mean nothing; the grams per hour do
             const double h = p.duration_s / 3600.0;
-            std::snprintf(buf, sizeof buf,
-                          "  %-9s %8.1f s %8.3f km (does not move)  fuel %7.2f g/h  CO2 %7.2f g/h  (%.2f g CO2)\n", label,
-                          p.duration_s, d, h > 0 ? p.fuel_g / h : 0.0, h > 0 ? p.co2_g / h : 0.0, p.co2_g);
+            char moved[32] = "does not move";
+            if (d > 0) std::snprintf(moved, sizeof moved, "moves %.2g m", d * 1e3);
+            std::snprintf(buf, sizeof buf, "  %-9s %8.1f s %8.3f km (%s)  fuel %7.2f g/h  CO2 %7.2f g/h  (%.2f g CO2)\n",
+                          label, p.duration_s, d, moved, h > 0 ? p.fuel_g / h : 0.0, h > 0 ? p.co2_g / h : 0.0, p.co2_g);
         }
         text += buf;
     };
     line(s, "cycle");
     for (const auto& p : out.result.phases) line(p, p.phase.c_str());
-    if (out.vehicle.engine.fuel == FuelType::Diesel && km > 0) {
+    if (out.vehicle.engine.fuel == FuelType::Diesel && km >= kShownKm) {
         const double km_per_l = diesel_km_per_l(s.fuel_g / km);
         std::snprintf(buf, sizeof buf, "  fuel economy %.3f km/L (%.2f L/100 km)\n", km_per_l, 100.0 / km_per_l);
         text += buf;

@@ -258,6 +258,23 @@ def test_a_run_that_never_moves_prints_grams_per_hour_not_zero_per_km(front_end,
     assert f"CO2 {g_per_h:7.2f} g/h" in cycle_line
 
 
+def test_a_run_that_moves_less_than_the_summary_shows_prints_grams_per_hour(front_end, tmp_path):
+    # 1 mm in 600 s: 0.000 km in the text, where g/km would print some 10^8 (found by adv9). The
+    # text gives g/h, and the run has a warning saying how far it moved.
+    prog, command = front_end
+    cycle = tmp_path / "creep.csv"
+    cycle.write_text("time_s,speed_kmh\n0,0\n300,0.000012\n600,0\n")
+    p = run(command, "run", "--cycle", cycle, "--no-steps")
+    assert p.returncode == 0, p.stderr
+    cycle_line = next(line for line in p.stdout.splitlines() if line.strip().startswith("cycle") and "sha256" not in line)
+    assert "g/h" in cycle_line and "g/km" not in cycle_line and "moves" in cycle_line, cycle_line
+    assert "km/L" not in p.stdout
+    r = hes.simulate(cycle=cycle, record_steps=False)
+    assert 0 < r.summary["distance_km"] < 0.0005
+    assert any(w.startswith("cycle.speed_kmh: the vehicle moves only") for w in r.warnings), r.warnings
+    assert "the vehicle moves only" in p.stderr
+
+
 def test_a_given_downshift_threshold_is_kept_and_warned_not_lowered(repo):
     doc = json.loads((repo / "vehicles/generic_medium_truck_6p3l.json").read_text())
     doc["gearbox"]["gears"][2]["downshift_threshold"] = 0.9  # above the landing speed of an upshift from gear 2

@@ -38,11 +38,21 @@ def test_a_named_pipe_without_a_writer_is_refused_not_waited_for(tmp_path, hes_c
 
 
 def test_a_named_pipe_that_is_written_is_read(tmp_path, hes_cli_command):
+    # The bytes are in the pipe before hes_cli opens it (a writer started beside it raced the
+    # open: read first, the pipe has no writer and reads as empty). A reader end held here lets the
+    # writer open without blocking and keeps the written bytes in the pipe after it closes.
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
-    writer = subprocess.Popen(["bash", "-c", f"cat {SMALL} > {fifo}"])
-    p = run(hes_cli_command, "run", fifo, "--quiet", timeout=30)
-    writer.wait(timeout=30)
+    data = SMALL.read_bytes()
+    assert len(data) < 65536  # fits the pipe's buffer: the write does not wait for hes_cli
+    held = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        writer = os.open(fifo, os.O_WRONLY)
+        os.write(writer, data)
+        os.close(writer)
+        p = run(hes_cli_command, "run", fifo, "--quiet", timeout=30)
+    finally:
+        os.close(held)
     assert p.returncode == 0, p.stderr
 
 

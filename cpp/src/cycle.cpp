@@ -28,27 +28,6 @@ constexpr std::size_t kMaxNumberChars = 40;
 
 std::string shortest(double x) { return number_text(x); }
 
-// A decimal number: [+-] digits [. digits] [e|E [+-] digits], at least one digit before the
-// exponent. Hexadecimal (0x1A), "inf", "nan" and the like are not numbers in a cycle file.
-bool is_decimal(const std::string& s) {
-    std::size_t i = 0, n = s.size(), digits = 0;
-    if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
-    while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
-    if (i < n && s[i] == '.') {
-        ++i;
-        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
-    }
-    if (digits == 0) return false;
-    if (i < n && (s[i] == 'e' || s[i] == 'E')) {
-        ++i;
-        if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
-        std::size_t e = 0;
-        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++e;
-        if (e == 0) return false;
-    }
-    return i == n;
-}
-
 std::string trim(const std::string& s) {
     const auto b = s.find_first_not_of(" \t\r");
     if (b == std::string::npos) return "";

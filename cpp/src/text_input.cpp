@@ -47,6 +47,27 @@ std::string number_text(double x) {
     return std::string(buf, r.ptr);
 }
 
+// A decimal number: [+-] digits [. digits] [e|E [+-] digits], at least one digit before the
+// exponent. Hexadecimal (0x1A), "inf", "nan" and the like are not (cycle cells, option values).
+bool is_decimal(const std::string& s) {
+    std::size_t i = 0, n = s.size(), digits = 0;
+    if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+    while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
+    if (i < n && s[i] == '.') {
+        ++i;
+        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
+    }
+    if (digits == 0) return false;
+    if (i < n && (s[i] == 'e' || s[i] == 'E')) {
+        ++i;
+        if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+        std::size_t e = 0;
+        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++e;
+        if (e == 0) return false;
+    }
+    return i == n;
+}
+
 double option_number(const std::string& text, const std::string& field) {
     const auto b = text.find_first_not_of(" \t");
     const std::string s = b == std::string::npos ? "" : text.substr(b, text.find_last_not_of(" \t") - b + 1);
@@ -56,22 +77,7 @@ double option_number(const std::string& text, const std::string& field) {
     const bool negative = !s.empty() && s[0] == '-';
     if (word == "nan") return std::nan("");
     if (word == "inf" || word == "infinity") return negative ? -HUGE_VAL : HUGE_VAL;
-    std::size_t i = 0, n = s.size(), digits = 0;
-    if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
-    while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
-    if (i < n && s[i] == '.') {
-        ++i;
-        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++digits;
-    }
-    bool ok = digits > 0 && s.size() <= 40;
-    if (ok && i < n && (s[i] == 'e' || s[i] == 'E')) {
-        ++i;
-        if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
-        std::size_t e = 0;
-        while (i < n && std::isdigit(static_cast<unsigned char>(s[i]))) ++i, ++e;
-        ok = e > 0;
-    }
-    if (!ok || i != n) throw InputError(field, "not a decimal number: \"" + text + "\"");
+    if (!is_decimal(s) || s.size() > 40) throw InputError(field, "not a decimal number: \"" + text + "\"");
     return std::strtod(s.c_str(), nullptr);  // beyond a double: +-inf, refused by the field's range
 }
 

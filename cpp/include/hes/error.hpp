@@ -21,6 +21,8 @@ std::string number_text(double x);
 // (which the field's range then refuses by name); anything else, hexadecimal 0x10, 1_0 or 1,5
 // included, is InputError(field, "not a decimal number: \"...\""). The same rule as hes.cli.
 double option_number(const std::string& text, const std::string& field);
+// [+-] digits [. digits] [e|E [+-] digits]: no hexadecimal, inf or nan (cycle cells, option values).
+bool is_decimal(const std::string& s);
 
 class InputError : public std::runtime_error {
 public:

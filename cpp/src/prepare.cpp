@@ -119,7 +119,6 @@ double speed_at_area(const std::vector<double>& w, const std::vector<double>& t,
 
 double area_between(const Curve1D& fl, double a, double b) {
     const auto& w = fl.x();
-    const auto& t = fl.y();
     double sum = 0;
     for (std::size_t i = 0; i + 1 < w.size(); ++i) {
         const double lo = std::max(a, w[i]), hi = std::min(b, w[i + 1]);

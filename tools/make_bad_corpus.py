@@ -162,6 +162,10 @@ WARNINGS: dict[str, bytes] = {
     "cycle.speed_kmh__idle_only.csv": cycle("0,0\n300,0\n600,0\n"),
     "cycle.gear__neutral_while_accelerating.csv": cycle("".join(f"{t},{2 * t},0\n" for t in range(0, 31)),
                                                        head="time_s,speed_kmh,gear\n"),
+    # Top gear from standstill to 5 km/h, then held there for 30 s: the engine would turn at about
+    # 100 rpm, so the clutch slips at idle the whole time (found by adv9).
+    "cycle.gear__top_gear_at_walking_pace.csv": cycle("0,0,6\n" + "".join(f"{t},5,6\n" for t in range(1, 32)),
+                                                      head="time_s,speed_kmh,gear\n"),
     "cycle.altitude_m__noise.csv": cycle("".join(f"{t},50,{100 + (3 if t % 2 else 0)}\n" for t in range(0, 301)),
                                          head="time_s,speed_kmh,altitude_m\n"),
 }

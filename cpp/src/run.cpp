@@ -255,6 +255,40 @@ std::vector<std::string> run_warnings(const Vehicle& v, const Cycle& c, const Re
                           v.engine.max_speed * kRadpsToRpm, above, worst_gear, worst_kmh, worst_rpm, worst_row);
             w.push_back(buf);
         }
+        // Imposed gears too high for the speed: the gear turns the engine below idle where the first
+        // gear would not, so the clutch slips (or opens) and the engine idles, its power lost as
+        // clutch heat instead of moving the vehicle. A launch from standstill does this by design
+        // (trucks start in 2nd or higher); held at speed or accelerating again it is a wrong gear
+        // column (issue 9).
+        std::size_t slipping = 0, slip_row = 0;
+        double slip_s = 0, slip_rpm = 0, slip_kmh = 0;
+        int slip_gear = 0;
+        bool launching = false;  // accelerating without a break since standstill
+        const double idle = v.engine.idle_speed;
+        const double first_ratio = v.gearbox.gears.empty() ? 0 : v.gearbox.gears[0].ratio();
+        for (std::size_t k = 0; k + 1 < c.samples(); ++k) {
+            const double v0 = c.speed_mps[k], v1 = c.speed_mps[k + 1];
+            if (v0 <= 0) launching = true;
+            if (v1 <= v0) launching = false;
+            const int g = c.gear[k];
+            // Slowing down the clutch opens anyway (coasting, braking to a stop): no traction is lost.
+            if (launching || v1 < v0 || g <= 1 || g > static_cast<int>(v.gearbox.gears.size())) continue;
+            const double wheel = std::max(v0, v1) / v.wheel_radius_m * fd;  // rad/s at the final drive's input
+            const double n = wheel * v.gearbox.gears[g - 1].ratio();
+            if (wheel <= 0 || n >= idle || wheel * first_ratio < idle) continue;
+            ++slipping;
+            slip_s += c.time_s[k + 1] - c.time_s[k];
+            if (slip_row == 0 || n < slip_rpm * kRpmToRadps)
+                slip_rpm = n * kRadpsToRpm, slip_kmh = std::max(v0, v1) * 3.6, slip_gear = g, slip_row = k + 1;
+        }
+        if (slipping) {
+            std::snprintf(buf, sizeof buf,
+                          "cycle.gear: the imposed gears turn the engine below idle (%.0f rpm) where the first gear would "
+                          "not, outside a launch, in %zu steps (%.4g s on a slipping or open clutch), worst gear %d at "
+                          "%.1f km/h: %.0f rpm, row %zu",
+                          idle * kRadpsToRpm, slipping, slip_s, slip_gear, slip_kmh, slip_rpm, slip_row);
+            w.push_back(buf);
+        }
         if (s.full_load_exceeded_steps > 0) {
             std::snprintf(buf, sizeof buf,
                           "cycle.gear: in %d steps the engine cannot deliver what the imposed gear and the trace ask (kept as "

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <system_error>
 #include <fstream>
 
 #include <fcntl.h>
@@ -154,19 +155,21 @@ std::string read_input_file(const std::string& path, const std::string& role) {
     // written (`--cycle /dev/stdin`, `<(cat cycle.csv)`) is read to its end; one without a writer
     // reads as empty and is refused as such by the parser.
     const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-    if (fd < 0) throw InputError(field, "cannot open \"" + path + "\"");
+    // The reason as strerror words it, which is also what Python's OSError.strerror carries, so
+    // hes.simulate and the command lines give the same line for the same file.
+    if (fd < 0) throw InputError(field, "cannot open \"" + path + "\" (" + std::generic_category().message(errno) + ")");
     const int flags = ::fcntl(fd, F_GETFL);
     if (flags >= 0) ::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
     // Read at most one byte more than the limit, so a device that never ends is not read to the end.
     std::string bytes;
     char buf[1 << 16];
-    bool failed = false;
+    int read_errno = 0;
     while (bytes.size() <= kMaxInputBytes) {
         const ssize_t got = ::read(fd, buf, sizeof buf);
         if (got < 0) {
             if (errno == EINTR) continue;
             if (errno == EAGAIN) break;  // a pipe without a writer that stayed non-blocking
-            failed = true;
+            read_errno = errno;
             break;
         }
         if (got == 0) break;
@@ -176,7 +179,8 @@ std::string read_input_file(const std::string& path, const std::string& role) {
     if (bytes.size() > kMaxInputBytes)
         throw InputError(field, "\"" + path + "\" is larger than the input limit of " + std::to_string(kMaxInputBytes >> 20) +
                                     " MiB");
-    if (failed) throw InputError(field, "cannot read \"" + path + "\"");
+    if (read_errno != 0)
+        throw InputError(field, "cannot read \"" + path + "\" (" + std::generic_category().message(read_errno) + ")");
     return bytes;
 }
 

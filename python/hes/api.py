@@ -6,6 +6,7 @@ import hashlib
 import json
 import numbers
 import os
+import stat
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -41,11 +42,17 @@ def _read(path: os.PathLike | str, role: str) -> bytes:
         # Opened without blocking, as the C++ reader opens: a FIFO with no writer must not hang the
         # open (it then reads as empty); reads block again so a pipe that is written is read to its end.
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-        with os.fdopen(fd, "rb") as f:
-            os.set_blocking(fd, True)
-            data = f.read(MAX_INPUT_BYTES + 1)  # never more: /dev/zero must not fill the memory
+        if stat.S_ISDIR(os.fstat(fd).st_mode):
+            os.close(fd)
+            data = None
+        else:
+            with os.fdopen(fd, "rb") as f:
+                os.set_blocking(fd, True)
+                data = f.read(MAX_INPUT_BYTES + 1)  # never more: /dev/zero must not fill the memory
     except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
         _core.raise_input_error(f"{role} file", f'cannot open "{shown}" ({getattr(e, "strerror", None) or e})')
+    if data is None:  # worded as the C++ reader words it
+        _core.raise_input_error(f"{role} file", f'"{shown}" is a directory')
     if len(data) > MAX_INPUT_BYTES:
         _core.raise_input_error(f"{role} file", f'"{shown}" is larger than the input limit of {MAX_INPUT_BYTES >> 20} MiB')
     return data

@@ -62,12 +62,19 @@ def _column(cell: str, source: str) -> str:
     return cell
 
 
+def _read_file(path: os.PathLike | str, source: str) -> bytes:
+    # The one reader of input files (hes.api): size-limited, a FIFO does not hang it, and its
+    # messages are the C++ reader's.
+    from .api import _read
+
+    return _read(path, source)
+
+
 def _read_table(path: os.PathLike | str, source: str) -> pd.DataFrame:
-    try:
-        with open(path, "rb") as f:
-            raw = f.read()
-    except OSError as e:
-        _core.raise_input_error(f"{source} file", f'cannot open "{os.fspath(path)}" ({e.strerror})')
+    return _table_of(_read_file(path, source), source)
+
+
+def _table_of(raw: bytes, source: str) -> pd.DataFrame:
     text = raw.decode("utf-8", errors="replace").lstrip("\ufeff")
     try:
         frame = pd.read_csv(io.StringIO(text), comment="#", skipinitialspace=True, dtype=str, keep_default_na=False)
@@ -94,13 +101,9 @@ def _read_table(path: os.PathLike | str, source: str) -> pd.DataFrame:
 def read_cycle(path: os.PathLike | str, source: str = "cycle") -> pd.DataFrame:
     """A cycle CSV as a DataFrame (columns time_s, speed_kmh, [grade_percent|altitude_m],
     [phase], [gear]), validated first by the core's own reader so errors are the same."""
-    try:
-        with open(path, "rb") as f:
-            text = f.read()
-    except OSError as e:
-        _core.raise_input_error(f"{source} file", f'cannot open "{os.fspath(path)}" ({e.strerror})')
-    _core.parse_cycle_csv(text.decode("utf-8", errors="replace"), source)
-    return _read_table(path, source)
+    raw = _read_file(path, source)
+    _core.parse_cycle_csv(raw.decode("utf-8", errors="replace"), source)
+    return _table_of(raw, source)
 
 
 def frame_of(cycle: Any, source: str = "cycle") -> pd.DataFrame:
@@ -119,14 +122,7 @@ def frame_of(cycle: Any, source: str = "cycle") -> pd.DataFrame:
 
 
 def _read_table_text(text: str, source: str) -> pd.DataFrame:
-    import tempfile
-
-    with tempfile.NamedTemporaryFile("w", suffix=".csv", delete=False) as f:
-        f.write(text)
-    try:
-        return _read_table(f.name, source)
-    finally:
-        os.unlink(f.name)
+    return _table_of(text.encode(), source)
 
 
 def with_phase_boundaries(frame: pd.DataFrame, boundaries_s: Sequence[float], source: str = "cycle") -> pd.DataFrame:

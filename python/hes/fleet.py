@@ -52,10 +52,10 @@ def _read_table(source, role: str, columns: tuple[str, ...], numeric: tuple[str,
         label = f"package data {name}"
     else:
         label = os.fspath(source)
+        from .api import _read  # size-limited, FIFO-safe, worded as the other readers
+
         try:
-            text = pathlib.Path(source).read_text(encoding="utf-8")
-        except OSError as e:
-            _input_error(f"{role} file", f'cannot open "{label}" ({e.strerror})')
+            text = _read(source, role).decode("utf-8")
         except UnicodeDecodeError:
             _input_error(f"{role} file", f'"{label}" is not UTF-8 text')
     rows = [r for r in csv.reader(io.StringIO(text)) if r and not r[0].lstrip().startswith("#")]

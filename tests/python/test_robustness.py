@@ -208,6 +208,7 @@ WARN = {  # tests/data/warn/<file>: the field and the start of the warning each 
     "cycle.speed_kmh__idle_only.csv": "cycle.speed_kmh: the trace never moves",
     "cycle.gear__neutral_while_accelerating.csv": "cycle.gear: neutral while the trace needs traction",
     "cycle.altitude_m__noise.csv": "cycle.altitude_m: the altitude climbs",
+    "cycle.gear__top_gear_at_walking_pace.csv": "cycle.gear: the imposed gears turn the engine below idle",
 }
 
 
@@ -239,6 +240,29 @@ def test_gear_1_at_80_kmh_names_the_engine_speed_it_asks(data_dir):
     w = hes.simulate(cycle=data_dir / "warn" / "cycle.gear__gear_1_at_80_kmh.csv", record_steps=False).warnings
     assert f"worst gear 1 at 80.0 km/h: {rpm:.0f} rpm" in w[0], (w, rpm)
     assert rpm > doc["engine"]["full_load_curve"]["speed_rpm"][-1]
+
+
+def test_top_gear_at_walking_pace_names_the_engine_speed_and_the_slipping_time(data_dir):
+    # 5 km/h in 6th: v / r * i_fd * i_6, by hand from the vehicle file; 30 one-second steps held there.
+    doc = json.loads(hes.default_vehicle_text())
+    r, fd, g6 = (doc["vehicle"]["tyre_dynamic_radius_m"], doc["final_drive"]["ratio"], doc["gearbox"]["gears"][5]["ratio"])
+    rpm = 5 / 3.6 / r * fd * g6 * 60 / (2 * math.pi)
+    assert rpm < doc["engine"]["idle_speed_rpm"] <= 5 / 3.6 / r * fd * doc["gearbox"]["gears"][0]["ratio"] * 60 / (2 * math.pi)
+    w = hes.simulate(cycle=data_dir / "warn" / "cycle.gear__top_gear_at_walking_pace.csv", record_steps=False).warnings
+    assert f"in 30 steps (30 s on a slipping or open clutch), worst gear 6 at 5.0 km/h: {rpm:.0f} rpm, row 2" in w[0], (w, rpm)
+
+
+def test_a_launch_in_second_and_a_stop_in_third_are_not_a_slipping_gear():
+    # Trucks start in 2nd (the clutch slips until the engine reaches idle) and brake to a stop in
+    # gear with the clutch open: neither is a wrong gear column. 2nd held at 4 km/h after the
+    # launch, where 1st would turn the engine above idle, is.
+    launch = {"time_s": list(range(0, 26)),
+              "speed_kmh": [0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 20, 20, 20, 20, 16, 12, 8, 4, 0, 0, 0, 0, 0, 0, 0],
+              "gear": [2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 3, 3, 3, 0, 0, 0, 0, 0, 0, 0]}
+    assert not [w for w in hes.simulate(cycle=launch, record_steps=False).warnings if "below idle" in w]
+    creep = {"time_s": list(range(0, 26)), "speed_kmh": [0, 2, 4] + [4] * 20 + [2, 0, 0], "gear": [2] * 25 + [0]}
+    w = [w for w in hes.simulate(cycle=creep, record_steps=False).warnings if "below idle" in w]
+    assert len(w) == 1 and "in 20 steps (20 s" in w[0], w
 
 
 def test_a_clean_run_has_an_empty_warnings_list_and_strict_passes():
@@ -347,3 +371,27 @@ def test_a_huge_cell_gives_a_short_line_and_dev_zero_is_not_read_whole(front_end
 def test_vecto_import_of_a_missing_job_says_the_job_is_missing(hes_command, tmp_path):
     message = one_error_line(run(hes_command, "vecto", "import", tmp_path / "nope.vecto", "--out", tmp_path / "o"), "hes", 2)
     assert message == f"job file: cannot open '{tmp_path / 'nope.vecto'}' (no such file)"
+
+
+@pytest.mark.parametrize("kind", ["missing", "directory", "through a file"])
+def test_a_file_that_cannot_be_opened_gives_the_same_reason_everywhere(front_end, tmp_path, kind):
+    prog, command = front_end
+    (tmp_path / "plain").write_text("x")
+    path = {"missing": tmp_path / "nope.json", "directory": tmp_path, "through a file": tmp_path / "plain" / "v.json"}[kind]
+    expected = {"missing": f'vehicle file: cannot open "{path}" (No such file or directory)',
+                "directory": f'vehicle file: "{path}" is a directory',
+                "through a file": f'vehicle file: cannot open "{path}" (Not a directory)'}[kind]
+    assert one_error_line(run(command, "run", path, "--quiet"), prog, 2) == expected
+    assert api_refusal(lambda: hes.simulate(path, record_steps=False))[0] == expected
+    cycle_expected = expected.replace("vehicle file", "cycle file")
+    assert api_refusal(lambda: hes.simulate(cycle=path, record_steps=False))[0] == cycle_expected
+    assert api_refusal(lambda: hes.cycles.read_cycle(path))[0] == cycle_expected
+
+
+def test_every_python_reader_stops_at_the_input_limit():
+    limit = 'is larger than the input limit of 64 MiB'
+    assert limit in api_refusal(lambda: hes.cycles.read_cycle("/dev/zero"))[0]
+    assert limit in api_refusal(lambda: hes.cycles.real_road_cycle("/dev/zero"))[0]
+    from hes import fleet
+
+    assert limit in api_refusal(lambda: fleet.statistics(registrations="/dev/zero"))[0]

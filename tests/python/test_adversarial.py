@@ -125,3 +125,13 @@ def test_certify_with_a_phase_that_never_moves_is_bad_input_not_a_crash(tmp_path
     p = run(hes_command, "certify", "--cycle", cycle, "--out", out, "--quiet", *(["--factors", factors] if factors else []))
     one_line(p, 2, "hes", "cycle.phase: the urban phase")  # was exit 3, TypeError in the report's bar chart
     assert not out.exists() or os.listdir(out) == []
+
+
+@pytest.mark.parametrize("verb", ["run", "import"])
+def test_a_vecto_job_that_is_a_device_or_a_pipe_is_named_once(tmp_path, hes_command, verb):
+    # hes.InputError is a ValueError: the reader once caught its own "not a regular file" and
+    # wrapped it again ("null: cannot read file (null: not a regular file)").
+    os.mkfifo(tmp_path / "job.vecto")
+    for job, name in (("/dev/null", "null"), (tmp_path / "job.vecto", "job.vecto")):
+        line = one_line(run(hes_command, "vecto", verb, job, "--out", tmp_path / "o"), 2, "hes", "")
+        assert line.count(name) == 1 and "cannot read file" not in line, line

@@ -67,10 +67,11 @@ def _read_text(path, ansi: bool = True) -> str:
     (CSV tables), text that is not UTF-8 is read as Latin-1, as VECTO's ANSI tables are
     (VACC/Truck.vacc writes "m/s\u00b2" so). NUL bytes mark a binary file: refused."""
     name = file_name(path)
+    p = Path(path)
+    # Outside the try: hes.InputError is a ValueError, which the except below would wrap again.
+    if not p.is_file():
+        fail(name, "not a regular file" if p.exists() else "file not found")
     try:
-        p = Path(path)
-        if not p.is_file():
-            fail(name, "not a regular file" if p.exists() else "file not found")
         with open(p, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)
     except (OSError, ValueError) as e:  # ValueError: NUL in the name

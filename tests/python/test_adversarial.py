@@ -134,4 +134,5 @@ def test_a_vecto_job_that_is_a_device_or_a_pipe_is_named_once(tmp_path, hes_comm
     os.mkfifo(tmp_path / "job.vecto")
     for job, name in (("/dev/null", "null"), (tmp_path / "job.vecto", "job.vecto")):
         line = one_line(run(hes_command, "vecto", verb, job, "--out", tmp_path / "o"), 2, "hes", "")
-        assert line.count(name) == 1 and "cannot read file" not in line, line
+        assert line.count(name) == 1 and "cannot read file" not in line and "no such file" not in line, line
+        assert "not a regular file" in line, line

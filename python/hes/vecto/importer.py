@@ -83,7 +83,8 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
     folder or the declaration folder unless allow_outside_refs."""
     job_file = Path(job_path)
     if not job_file.is_file():  # the job first: a missing job is not a missing declaration folder
-        why = "a folder, not a job file" if job_file.is_dir() else "no such file"
+        why = ("a folder, not a job file" if job_file.is_dir() else "not a regular file" if job_file.exists()
+               else "no such file")
         files.fail("job file", f"cannot open {files.show(job_path, 200)} ({why})")
     declaration_dir = declaration_dir or os.environ.get("HES_VECTO_DECLARATION")
     if not declaration_dir:

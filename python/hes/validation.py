@@ -36,8 +36,8 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
-from . import _core
-from .api import prepare
+from . import _core, json_text
+from .api import _read, prepare
 from .batch_runs import OVERRIDE_KEYS, _missing, batch, normalise_runs
 
 CASE_KEYS = ("id", "vehicle", "cycle", "measured_co2_g_per_km", "measured_series", "group", "payload_fraction",
@@ -105,15 +105,14 @@ def r_squared_identity(measured, simulated) -> float | None:
 def _read_cases_file(path: str) -> tuple[list[dict], list[str], list[str]]:
     """(cases, notes, where): the raw cases, the file's notes, and per case how to name it in errors."""
     try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except OSError as e:
-        _error("cases file", f'cannot open "{path}" ({e.strerror})')
+        text = _read(path, "cases").decode("utf-8")  # size-limited, FIFO-safe, as every input reader
     except UnicodeDecodeError:
         _error(path, "is not UTF-8 text")
     if path.lower().endswith(".json") or text.lstrip().startswith(("{", "[")):
         try:
-            document = json.loads(text)
+            document = json_text.loads(text)
+        except json_text.DuplicateKey as e:
+            _error(f"{path} {e.key}", "appears twice in the same object")
         except ValueError as e:
             _error(path, f"is not valid JSON ({e})")
         notes = []
@@ -182,7 +181,8 @@ def _check_cases(cases: list[dict], where: list[str], base_dir: str | None) -> l
         if series is not None and base_dir is not None and not os.path.isabs(series):
             series = os.path.join(base_dir, series)
         if series is not None and not os.path.isfile(series):
-            _error(f"{label} measured_series", f'cannot open "{series}"')
+            why = "not a regular file" if os.path.exists(series) else "No such file or directory"
+            _error(f"{label} measured_series", f'cannot open "{series}" ({why})')
         group = None if _missing(case.get("group")) else str(case["group"])
         checked.append({"id": case_id, "measured_co2_g_per_km": measured, "measured_series": series, "group": group,
                         "run": {k: case.get(k) for k in _RUN_KEYS if k in case}, "label": label})
@@ -194,10 +194,9 @@ def _check_cases(cases: list[dict], where: list[str], base_dir: str | None) -> l
 
 def read_series(path: str) -> pd.DataFrame:
     """A measured series: time_s and engine_speed_rpm and/or engine_torque_nm ('#' comments)."""
+    raw = _read(path, "measured_series")
     try:
-        frame = pd.read_csv(path, comment="#")
-    except FileNotFoundError:
-        _error("measured_series", f'cannot open "{path}"')
+        frame = pd.read_csv(io.BytesIO(raw), comment="#")
     except Exception as e:  # noqa: BLE001 - any unreadable file is one clear input error
         _error(f"{path}", f"is not a readable CSV file ({str(e).splitlines()[0]})")
     frame.columns = [str(c).strip() for c in frame.columns]

@@ -30,7 +30,7 @@ import tempfile
 from dataclasses import dataclass, field
 from typing import Any
 
-from . import _core
+from . import _core, json_text
 
 MAX_LINES = 25  # differences printed in full; the rest are counted
 # Values that describe where or by what a result was made, not what it is: compared separately
@@ -76,7 +76,9 @@ def _load_json(path: str, what: str) -> tuple[Any, Any]:
         _bad(what, f'cannot read "{path}" ({e.strerror})')
     try:
         text = raw.decode("utf-8")
-        return json.loads(text), json.loads(text, parse_float=str, parse_int=str, parse_constant=str)
+        return json_text.loads(text), json_text.loads(text, parse_float=str, parse_int=str, parse_constant=str)
+    except json_text.DuplicateKey as e:  # which of the two would be "the recorded" number?
+        _bad(what, f'"{path}": {e.key} appears twice in the same object')
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
         _bad(what, f'"{path}" is not valid JSON ({e})')
 

@@ -136,3 +136,28 @@ def test_a_vecto_job_that_is_a_device_or_a_pipe_is_named_once(tmp_path, hes_comm
         line = one_line(run(hes_command, "vecto", verb, job, "--out", tmp_path / "o"), 2, "hes", "")
         assert line.count(name) == 1 and "cannot read file" not in line and "no such file" not in line, line
         assert "not a regular file" in line, line
+
+
+def test_a_json_cases_file_with_a_key_twice_is_refused_not_the_last_value_taken(tmp_path, hes_command):
+    case = (f'{{"id": "a", "vehicle": "{SMALL}", "measured_co2_g_per_km": 600, '
+            f'"measured_co2_g_per_km": 700}}')
+    (tmp_path / "cases.json").write_text(f"[{case}]")
+    line = one_line(run(hes_command, "validate", tmp_path / "cases.json", "--out", tmp_path / "o", "--no-plots"), 2,
+                    "hes", "measured_co2_g_per_km: appears twice in the same object")
+    assert "cases.json" in line and not (tmp_path / "o").exists()
+
+
+def test_verify_refuses_a_result_with_a_key_twice(tmp_path, hes_command):
+    assert run(hes_command, "run", SMALL, "--no-steps", "--quiet", "--out", tmp_path / "r").returncode == 0
+    summary = tmp_path / "r" / "summary.json"
+    text = summary.read_text()
+    head, rest = text.split('"co2_g_per_km": ', 1)
+    summary.write_text(head + '"co2_g_per_km": 1.0, "co2_g_per_km": ' + rest)  # which one did the run record?
+    one_line(run(hes_command, "verify", tmp_path / "r"), 2, "hes", "co2_g_per_km appears twice in the same object")
+
+
+def test_a_measured_series_that_cannot_be_read_says_why(tmp_path, hes_command):
+    for series, why in (("/dev/zero", "not a regular file"), (tmp_path / "nope.csv", "No such file or directory")):
+        (tmp_path / "cases.csv").write_text(f"id,vehicle,measured_co2_g_per_km,measured_series\na,{SMALL},600,{series}\n")
+        one_line(run(hes_command, "validate", tmp_path / "cases.csv", "--out", tmp_path / "o", "--no-plots"), 2, "hes",
+                 f'measured_series: cannot open "{series}" ({why})')

@@ -16,7 +16,7 @@ from typing import Any, Dict, List, NoReturn, Optional, Tuple
 import numpy as np
 import pandas as pd
 
-from .. import _core
+from .. import _core, json_text
 
 # no nan/inf/1_000/hex; unambiguous, so a long cell is matched in linear time
 _NUMBER_TEXT = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
@@ -133,9 +133,9 @@ def read_json(path) -> dict:
     """The whole JSON object of a .vecto/.vveh/.veng/.vgbx file (BOM tolerated)."""
     text = _read_text(path, ansi=False)
     try:
-        doc = json.loads(text, object_pairs_hook=_unique_keys)
-    except _DuplicateKey as e:
-        fail(f"{file_name(path)}: {e.args[0]}", "appears twice in the same object")
+        doc = json_text.loads(text)
+    except json_text.DuplicateKey as e:
+        fail(f"{file_name(path)}: {e.key}", "appears twice in the same object")
     except json.JSONDecodeError as e:
         fail(file_name(path), f"not valid JSON ({e.msg} at line {e.lineno}, column {e.colno})")
     except (RecursionError, ValueError) as e:
@@ -144,17 +144,6 @@ def read_json(path) -> dict:
         fail(file_name(path), "not a JSON object")
     _check_finite(doc, path, "")
     return doc
-
-
-class _DuplicateKey(Exception):
-    pass
-
-
-def _unique_keys(pairs):
-    keys = [k for k, _ in pairs]
-    if len(set(keys)) != len(keys):
-        raise _DuplicateKey(next(k for k in keys if keys.count(k) > 1))
-    return dict(pairs)
 
 
 def _check_finite(value, path, where: str) -> None:

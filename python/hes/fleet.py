@@ -62,6 +62,9 @@ def _read_table(source, role: str, columns: tuple[str, ...], numeric: tuple[str,
     if not rows:
         _input_error(f"{label}", "no header row")
     header = [h.strip() for h in rows[0]]
+    for i, h in enumerate(header):
+        if h in header[:i]:  # which of the two would be the row's value?
+            _input_error(f"{label}: {h}", "column appears twice in the header")
     for c in columns:
         if c not in header:
             _input_error(f"{label}: {c}", f"column missing (the file needs {', '.join(columns)})")

@@ -142,9 +142,11 @@ def _read_cases_file(path: str) -> tuple[list[dict], list[str], list[str]]:
         _error(path, "has no header row (expected id,vehicle,cycle,measured_co2_g_per_km)")
     rows = list(csv.reader(io.StringIO("\n".join(line for _, line in lines))))
     header = [h.strip() for h in rows[0]]
-    for h in header:
+    for i, h in enumerate(header):
         if h not in CASE_KEYS:
             _error(f"{path} line {lines[0][0]} column {h!r}", "unknown column; known: " + ", ".join(CASE_KEYS))
+        if h in header[:i]:  # which of the two would be the case's value?
+            _error(f"{path} line {lines[0][0]} column {h!r}", "appears twice in the header")
     cases, where = [], []
     for (line_no, _), cells in zip(lines[1:], rows[1:]):
         label = f"{path} row {len(cases) + 1} (line {line_no})"

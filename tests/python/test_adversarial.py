@@ -161,3 +161,19 @@ def test_a_measured_series_that_cannot_be_read_says_why(tmp_path, hes_command):
         (tmp_path / "cases.csv").write_text(f"id,vehicle,measured_co2_g_per_km,measured_series\na,{SMALL},600,{series}\n")
         one_line(run(hes_command, "validate", tmp_path / "cases.csv", "--out", tmp_path / "o", "--no-plots"), 2, "hes",
                  f'measured_series: cannot open "{series}" ({why})')
+
+
+def test_a_column_twice_in_a_cases_fleet_or_statistics_header_is_refused(tmp_path, hes_command):
+    # The fleet reader gave an internal error (pandas: arrays of unequal length); the cases reader
+    # kept one of the two silently.
+    (tmp_path / "cases.csv").write_text(f"id,vehicle,measured_co2_g_per_km,id\na,{SMALL},600,b\n")
+    one_line(run(hes_command, "validate", tmp_path / "cases.csv", "--out", tmp_path / "o", "--no-plots"), 2, "hes",
+             "cases.csv line 1 column 'id': appears twice in the header")
+    (tmp_path / "fleet.csv").write_text(f"type,vehicle,share,type\ntractor,{SMALL},1,bus\n")
+    one_line(run(hes_command, "fleet", tmp_path / "fleet.csv", "--out", tmp_path / "f"), 2, "hes",
+             "fleet.csv: type: column appears twice in the header")
+    (tmp_path / "fleet.csv").write_text(f"type,vehicle,share\ntractor,{SMALL},1\n")
+    (tmp_path / "reg.csv").write_text("year,type,vehicles,year\n2015,tractor,5,2016\n")
+    one_line(run(hes_command, "fleet", tmp_path / "fleet.csv", "--registrations", tmp_path / "reg.csv", "--out",
+                 tmp_path / "f"), 2, "hes", "reg.csv: year: column appears twice in the header")
+    assert not (tmp_path / "o").exists() and not (tmp_path / "f").exists()

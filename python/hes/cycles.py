@@ -8,7 +8,9 @@ therefore smooths the altitude over *distance* before taking the grade:
 
 1. distance s_i from the speed trace (trapezoid, as the core does: ds = (v_i + v_i+1)/2 dt);
    samples at the same distance (standing still) are averaged into one;
-2. the altitude is interpolated linearly onto a uniform distance grid (step min(1 m, L/50));
+2. the altitude is interpolated linearly onto a uniform distance grid (step min(1 m, L/50), but
+   coarser where the log is so long that the grid would pass 2,000,000 points; a window under two
+   grid steps leaves the altitude as measured);
 3. a centred moving average of width L = altitude_smoothing_m is applied twice (a triangular
    kernel reaching L either side); at the ends the profile is extended by point reflection
    about the end of a straight line fitted over the last L (2 a_end - h(mirror)), which keeps a
@@ -148,6 +150,9 @@ def distance_m(time_s: np.ndarray, speed_kmh: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(ds)])
 
 
+MAX_GRID_POINTS = 2_000_000  # the distance grid of smooth_altitude: 16 MB a column at most
+
+
 def _boxcar(z: np.ndarray, width: int) -> np.ndarray:
     c = np.concatenate([[0.0], np.cumsum(z)])
     return (c[width:] - c[:-width]) / width
@@ -163,10 +168,15 @@ def smooth_altitude(distance: np.ndarray, altitude: np.ndarray, window_m: float)
     hu = np.bincount(inverse, weights=h) / np.bincount(inverse)  # standing still: one mean altitude
     if su.size < 2:
         return np.full_like(h, hu[0])
-    step = min(1.0, window_m / 50.0)
+    # The grid's step is min(1 m, L/50) but never so fine that the grid outgrows MAX_GRID_POINTS
+    # (a window of 1e-9 m asked for 10^15 points); a window narrower than two grid steps then has
+    # nothing to average and leaves the altitude as measured.
+    step = max(min(1.0, window_m / 50.0), (su[-1] - su[0]) / MAX_GRID_POINTS)
+    w = int(round(window_m / step))
+    if w < 2:
+        return h.copy()
     grid = np.arange(su[0], su[-1] + 0.5 * step, step)
     z = np.interp(grid, su, hu)
-    w = max(1, int(round(window_m / step)))
     if w % 2 == 0:
         w += 1
     pad = w  # two passes of a centred box of w points need w - 1 points either side

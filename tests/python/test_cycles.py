@@ -104,6 +104,21 @@ def test_smoothing_off_keeps_the_signal_and_bad_windows_are_errors():
     assert e.value.field == "altitude_smoothing_m" and "longer window" in e.value.reason
 
 
+def test_a_window_finer_than_the_grid_allows_leaves_the_altitude_and_memory_alone():
+    # 1e-9 m once asked for a grid of 10^13 points (a MemoryError traceback from hes certify).
+    log, s, h = hill_log(0, sigma_m=0.0)
+    tiny = cycles.real_road_cycle(log, altitude_smoothing_m=1e-9)
+    assert tiny["altitude_smoothed_m"].to_numpy() == pytest.approx(h)
+    # The grid's points are bounded: a 1 m window over this 13 km log has a 1/50 m step (650,000
+    # points), one over a 130 km log would need 6.5 million and gets the bounded grid instead.
+    long_s = s * 10
+    smoothed = cycles.smooth_altitude(long_s, h, 1.0)
+    # A symmetric kernel keeps a straight profile; at a change of grade (at most 4 %) a kernel
+    # reaching 1 m either side moves the altitude by less than 4 % of 1 m.
+    assert smoothed == pytest.approx(h, abs=0.04)
+    assert np.abs(smoothed - h).max() > 0  # it did smooth (the window spans two grid steps)
+
+
 def test_real_road_certify_from_a_csv_log(tmp_path, hes_command):
     import subprocess
 

@@ -9,6 +9,12 @@ are variants of the prepared vehicle (the core gives the numbers of the same cha
 vehicle file), so a sweep never re-parses the vehicle. The runs of a chunk are one call of the
 core's simulate_many, which releases the GIL, so threads run in parallel.
 
+The runs are handled as columns, so the serial Python around the pool does not grow with a
+Python object per run: each distinct row (a row object given several times, equal rows of a
+DataFrame) is checked and resolved once and the runs' key columns are its values taken per
+run; a chunk comes back as blocks (run indices, the core's float64 summary array), and the
+result frame is scattered from those arrays (only each run's warnings list is an object).
+
 A run that fails (a missing file, a vehicle the core rejects, a payload fraction outside [0, 1])
 gives a row with status "error" and the one-line message; the batch goes on. Runs given in a form
 that cannot describe a run at all (an unknown key, text where a number belongs) raise
@@ -167,32 +173,82 @@ def _parse_row(i, row, base_dir, field_of, nan_is_missing=True) -> tuple:
     return vehicle, cycle, pf, pax, model, overrides, run_id, given
 
 
-def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> list[_Spec]:
-    """The runs as specs. `field_of(i, key)` names a field in errors (default `runs[i].key`);
-    relative paths resolve against `base_dir` when given. A row object given several times (a
-    list such as [run] * n) is checked once; its specs share the parsed values."""
-    field_of = field_of or (lambda i, key: f"runs[{i}].{key}" if key else f"runs[{i}]")
+def _default_field(i, key):
+    return f"runs[{i}].{key}" if key else f"runs[{i}]"
+
+
+def _frame_rows(frame: pd.DataFrame):
+    """A DataFrame's runs by column: (the distinct rows as dicts in order of first appearance,
+    each run's distinct row). A NaN cell of a float column is an empty cell (None), so equal rows
+    meet; a row with a cell that cannot be hashed (a dict vehicle) is its own row."""
+    labels = list(frame.columns)
+    n = len(frame)
+    columns = []
+    for j in range(len(labels)):
+        column = frame.iloc[:, j]
+        values = column.tolist()  # Python scalars, as to_dict("records") gives them
+        if column.dtype.kind == "f":
+            missing = np.isnan(column.to_numpy(dtype=np.float64))
+            if missing.any():
+                cells = np.array(values, dtype=object)
+                cells[missing] = None
+                values = cells.tolist()
+        columns.append(values)
+    cells = list(zip(*columns)) if labels else [()] * n
+    try:
+        seen: dict = {}
+        group = np.fromiter((seen.setdefault(t, len(seen)) for t in cells), dtype=np.intp, count=n)
+    except TypeError:  # an unhashable cell: no row is merged with another
+        group = np.arange(n, dtype=np.intp)
+    firsts = np.unique(group, return_index=True)[1] if n else np.empty(0, dtype=np.intp)
+    return [(int(i), dict(zip(labels, cells[i]))) for i in firsts], group
+
+
+def _normalise(runs: Any, base_dir=None, field_of=None):
+    """The runs in columns: (the distinct rows, each `_parse_row`'s result; each run's distinct
+    row as an index array; each run's run_id, an object array). Rows are distinct objects of a
+    list (a row object given several times, as in [run] * n, is checked once) or distinct rows
+    of a DataFrame, checked in order of first appearance, so the first bad run is the one named.
+    A run without run_id is labelled by its index."""
+    field_of = field_of or _default_field
     from_frame = isinstance(runs, pd.DataFrame)
     if from_frame:
-        rows = runs.to_dict("records")
+        distinct, group = _frame_rows(runs)
     elif isinstance(runs, Mapping):
         _error("runs", "must be a list of runs or a DataFrame, got a single mapping (use [run] or hes.sweep)")
     elif isinstance(runs, (str, bytes)) or not isinstance(runs, Iterable):
         _error("runs", f"must be a list of runs or a DataFrame, got {type(runs).__name__}")
     else:
-        rows = list(runs)
+        rows = list(runs)  # keeps every row alive, so ids are not reused
+        seen: dict = {}
+        group = np.fromiter((seen.setdefault(id(r), len(seen)) for r in rows), dtype=np.intp, count=len(rows))
+        firsts = np.unique(group, return_index=True)[1] if rows else ()
+        distinct = [(int(i), rows[i]) for i in firsts]
+    parsed = [_parse_row(i, row, base_dir, field_of, from_frame) for i, row in distinct]
+    n = len(group)
+    given = [p[6] for p in parsed]
+    if all(g is None for g in given):
+        run_ids = np.arange(n).astype(str).astype(object)
+    else:
+        run_ids = np.array(given, dtype=object)[group]
+        unnamed = np.array([g is None for g in given], dtype=bool)[group]
+        run_ids[unnamed] = np.flatnonzero(unnamed).astype(str).astype(object)
+    return parsed, group, run_ids
+
+
+def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> list[_Spec]:
+    """The runs as specs (see _normalise). `field_of(i, key)` names a field in errors (default
+    `runs[i].key`); relative paths resolve against `base_dir` when given. The specs of one row
+    object share its parsed values."""
+    parsed, group, run_ids = _normalise(runs, base_dir, field_of)
     specs = []
-    parsed_by_row: dict = {}  # id(row) -> parsed; `rows` keeps every row alive, so ids are not reused
-    for i, row in enumerate(rows):
-        parsed = parsed_by_row.get(id(row))
-        if parsed is None:
-            parsed = parsed_by_row[id(row)] = _parse_row(i, row, base_dir, field_of, from_frame)
-        vehicle, cycle, pf, pax, model, overrides, run_id, template = parsed
-        run_id = str(i) if run_id is None else run_id
+    for i, (g, run_id) in enumerate(zip(group.tolist(), run_ids.tolist())):
+        row = parsed[g]
+        vehicle, cycle, pf, pax, model, overrides, _, template = row
         given = template.copy()
         given["run_id"] = run_id
         spec = _Spec(i, run_id, vehicle, cycle, pf, pax, model, overrides, given)
-        spec.parsed = parsed
+        spec.parsed = row
         specs.append(spec)
     return specs
 
@@ -275,15 +331,19 @@ def _input_error(field, reason):
 
 def run_key(vehicle_sha: str, cycle_sha: str, spec: _Spec) -> str:
     """Stable identity of a run: the same inputs and settings give the same key in any session."""
+    return _run_key(vehicle_sha, cycle_sha, spec.payload_fraction, spec.passengers, spec.model, spec.overrides)
+
+
+def _run_key(vehicle_sha, cycle_sha, payload_fraction, passengers, model, overrides) -> str:
     canonical = json.dumps({"hes": _core.version(), "vehicle": vehicle_sha, "cycle": cycle_sha,
-                            "payload_fraction": spec.payload_fraction, "passengers": spec.passengers,
-                            "model": spec.model, "overrides": [[k, v] for k, v in spec.overrides]},
+                            "payload_fraction": payload_fraction, "passengers": passengers,
+                            "model": model, "overrides": [[k, v] for k, v in overrides]},
                            sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()[:32]
 
 
 # ----------------------------------------------------------------------------------------------
-# Execution. A task is (index, vehicle key, model, cycle key, variant); a chunk is a list of
+# Execution. A task is (run indices, vehicle key, model, cycle key, variant); a chunk is a list of
 # tasks with the vehicle texts and cycle payloads it needs. Each (vehicle, model) is loaded and
 # prepared once (hes.prepare: tables derived once) per batch on threads, per worker process on
 # processes and Dask (cached by content key); the runs of a chunk are one call of the core's
@@ -418,33 +478,47 @@ def _layout(columns: tuple, phases: tuple):
     return found
 
 
-def _table_summaries(vehicle, cycles: list, variants: list) -> list:
-    """The summaries of the runs (cycles paired with variants as simulate_many pairs them) as
-    (names, numbers, texts, warnings), numbers a float64 row (NaN where the document has null),
-    warnings the run's list (summary.json's `warnings`)."""
-    columns, table, warnings = vehicle.summary_table(cycles, variants, 1, False, True)
-    columns = tuple(columns)
-    texts = (vehicle.vehicle_name, vehicle.fuel)
-    first = cycles[0]
-    if all(c is first for c in cycles):  # one cycle object (a batch's group): one layout, no per-run lookup
-        names, index = _layout(columns, tuple(first.phase_names))
-        return [(names, numbers, texts, w) for numbers, w in zip(table[:, index], warnings)]
-    layouts = {}
-    per_run = []
-    for i in range(table.shape[0]):
-        cycle = cycles[0] if len(cycles) == 1 else cycles[i]
-        layout = layouts.get(id(cycle))
-        if layout is None:
-            layout = layouts[id(cycle)] = _layout(columns, tuple(cycle.phase_names))
-        per_run.append(layout)
-    out = [None] * len(per_run)
-    by_layout: dict = {}
-    for i, layout in enumerate(per_run):
-        by_layout.setdefault(id(layout), (layout, []))[1].append(i)
-    for (names, index), rows in by_layout.values():
-        block = table[rows][:, index] if len(by_layout) > 1 else table[:, index]
-        for i, numbers in zip(rows, block):
-            out[i] = (names, numbers, texts, warnings[i])
+def _blocks(vehicle, runnable: list) -> list:
+    """The summaries of runs of one prepared vehicle, one call of the core: runnable is [(task,
+    loaded cycle)], a task's runs sharing its cycle and variant. Per task a block (run indices,
+    names, numbers: a float64 array runs x names with NaN where summary.json has null, (vehicle
+    name, fuel), each run's warnings as summary.json's `warnings`)."""
+    cycles = []
+    for t, cycle in runnable:
+        cycles += [cycle[0]] * len(t[0])
+    if len(runnable) == 1:  # one variant for every run (simulate_many's pairing)
+        variants = [runnable[0][0][4]] if runnable[0][0][4] else []
+    elif any(t[4] for t, _ in runnable):
+        variants = [t[4] for t, _ in runnable for _ in range(len(t[0]))]
+    else:
+        variants = []
+    out = []
+    if _SUMMARY_PATH == "table":
+        columns, table, warnings = vehicle.summary_table(cycles, variants, 1, False, True)
+        columns = tuple(columns)
+        texts = (vehicle.vehicle_name, vehicle.fuel)
+        start = 0
+        for t, cycle in runnable:
+            m = len(t[0])
+            names, index = _layout(columns, tuple(cycle[0].phase_names))
+            out.append((t[0], names, table[start:start + m][:, index], texts, warnings[start:start + m]))
+            start += m
+        return out
+    records = [cycle[1] for t, cycle in runnable for _ in range(len(t[0]))]
+    if len(cycles) == 1:  # one run: its variant's fields named as run() names them
+        documents = [vehicle.run(cycles[0], records[0], variants[0] if variants else {}, False).summary_json()]
+    else:
+        documents = vehicle.summaries_many(cycles, records, variants, 1, False)
+    start = 0
+    for t, _ in runnable:
+        flat = [flatten_document(_loads(d)) for d in documents[start:start + len(t[0])]]
+        start += len(t[0])
+        begin = 0
+        for j in range(1, len(flat) + 1):  # runs of one layout and vehicle texts as one block
+            if j == len(flat) or flat[j][0] is not flat[begin][0] or flat[j][2] != flat[begin][2]:
+                out.append((t[0][begin:j], flat[begin][0], np.array([f[1] for f in flat[begin:j]], dtype=np.float64),
+                            flat[begin][2], [f[3] for f in flat[begin:j]]))
+                begin = j
     return out
 
 
@@ -455,50 +529,38 @@ def _one_line(e: BaseException) -> str:
 
 
 def run_chunk(tasks, texts, payloads, prepared=None, cycles=None):
-    """Runs a chunk of tasks; returns [(index, (names, values) of the summary or None, error or None)].
+    """Runs a chunk of tasks [(run indices, vehicle key, model, cycle key, variant)]; returns
+    (blocks, failures): the blocks of _blocks, and [(run indices, one-line error)].
     prepared/cycles: loaded inputs by key (threads share the batch's); None: this process's cache."""
-    out = []
+    blocks, failed = [], []
     for (vkey, model), group in itertools.groupby(tasks, key=lambda t: (t[1], t[2])):
         group = list(group)
         vehicle = _prepared_vehicle((vkey, model), texts, prepared)
         if isinstance(vehicle, Exception):
-            out += [(t[0], None, _one_line(vehicle)) for t in group]
+            failed += [(t[0], _one_line(vehicle)) for t in group]
             continue
-        runnable, loaded, records = [], [], []
+        runnable = []
         for t in group:
             cycle = _loaded_cycle(t[3], payloads, cycles)
             if isinstance(cycle, Exception):
-                out.append((t[0], None, _one_line(cycle)))
+                failed.append((t[0], _one_line(cycle)))
             else:
-                runnable.append(t)
-                loaded.append(cycle[0])
-                records.append(cycle[1])
+                runnable.append((t, cycle))
         if not runnable:
             continue
-        variants = [t[4] for t in runnable]
-        table = _SUMMARY_PATH == "table"
         try:
-            # n cycles with n variants pair up; without any override, no variants at all.
-            if table:
-                summaries = _table_summaries(vehicle, loaded, variants if any(variants) else [])
-            else:
-                summaries = [flatten_document(_loads(d)) for d in
-                             vehicle.summaries_many(loaded, records, variants if any(variants) else [], 1, False)]
-        except Exception:  # noqa: BLE001 - one bad run fails the call: run each alone for its own row
-            summaries = None
-        if summaries is not None:
-            out += [(t[0], summary, None) for t, summary in zip(runnable, summaries)]
+            blocks += _blocks(vehicle, runnable)
             continue
-        for t, cycle, record in zip(runnable, loaded, records):
-            try:
-                if table:
-                    summary = _table_summaries(vehicle, [cycle], [t[4]] if t[4] else [])[0]
-                else:
-                    summary = flatten_document(_loads(vehicle.run(cycle, record, t[4], False).summary_json()))
-                out.append((t[0], summary, None))
-            except Exception as e:  # noqa: BLE001 - a failed run is a row, never the end of the batch
-                out.append((t[0], None, _one_line(e)))
-    return out
+        except Exception:  # noqa: BLE001 - one bad run fails the call: run each alone for its own row
+            pass
+        for t, cycle in runnable:
+            for index in t[0]:
+                one = np.array([index], dtype=np.intp)
+                try:
+                    blocks += _blocks(vehicle, [((one,) + tuple(t[1:]), cycle)])
+                except Exception as e:  # noqa: BLE001 - a failed run is a row, never the end of the batch
+                    failed.append((one, _one_line(e)))
+    return blocks, failed
 
 
 # ----------------------------------------------------------------------------------------------
@@ -538,7 +600,7 @@ class _Progress:
 
 
 def _execute(jobs, backend: str, workers: int, scheduler, on_done):
-    """Runs the jobs [(tasks, texts, payloads)], calling on_done(results) per finished job."""
+    """Runs the jobs [(tasks, texts, payloads)], calling on_done(run_chunk's result) per finished job."""
     if backend == "threads":
         vehicles, cycles = {}, {}  # this batch's prepared vehicles and cycles, each made once before the threads start
         for tasks, texts, payloads in jobs:
@@ -618,7 +680,7 @@ def _job_result(future, job):
     try:
         return future.result()
     except Exception as e:  # noqa: BLE001 - a worker that died fails its runs, not the batch
-        return [(task[0], None, "worker failed: " + _one_line(e)) for task in job[0]]
+        return [], [(task[0], "worker failed: " + _one_line(e)) for task in job[0]]
 
 
 def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", scheduler: Any = None,
@@ -653,115 +715,156 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
     if not isinstance(strict, bool):
         _error("strict", f"must be True or False, got {strict!r}")
     workers = _default_workers() if workers is None else workers
-    specs = normalise_runs(runs, base_dir=base_dir)
+    parsed, group, run_ids = _normalise(runs, base_dir)
     store = None
     if out is not None:
         from .batch_store import Store
         store = Store(out)
+    n = len(group)
 
+    # Each distinct row resolved once (its inputs read, its loading checked, its key hashed); the
+    # runs' columns are then its values taken by `group`, with no Python object per run.
     inputs = _Inputs()
-    rows: list = []       # per run: its key columns, status, error, run_key, digests
-    summaries: list = [None] * len(specs)  # per run: (names, values) of its summary, once it ran
     texts: dict = {}
     payloads: dict = {}
     run_keys: dict = {}  # the same spec, the same key: hashed once
-    tasks = []
-    # Specs of one row object (normalise_runs) resolve alike: done once, by id of the parsed row.
-    resolved: dict = {}  # id(spec.parsed) -> (error or None, vehicle sha, cycle sha, run_key, model, variant)
-    for spec in specs:
-        row = dict(spec.given)
-        row.update(status=None, error=None, warnings=None, run_key=None, vehicle_sha256=None, cycle_sha256=None)
-        rows.append(row)
-        known = resolved.get(id(spec.parsed)) if spec.parsed is not None else None
-        if known is not None:
-            error, vsha, csha, key, model, variant = known
-            row["vehicle_sha256"], row["cycle_sha256"] = vsha, csha
-            if error is not None:
-                row.update(status="error", error=error)
-                continue
-            row["run_key"] = key
-            tasks.append((spec.index, vsha, model, csha, variant))
-            continue
+    errors, vshas, cshas, keys, tasks = [], [], [], [], []
+    for g, (vehicle, cycle, pf, pax, model, overrides, _, _) in enumerate(parsed):
+        vsha = csha = None
         try:
-            base = inputs.vehicle(spec.vehicle)
+            base = inputs.vehicle(vehicle)
             if isinstance(base, Exception):
                 raise base
-            row["vehicle_sha256"] = base[2]
-            overrides = dict(spec.overrides)
-            if ("rolling_resistance_coefficient" in overrides and spec.model == "vecto"
-                    and inputs.has_axles(spec.vehicle)):
+            vsha = base[2]
+            variant = dict(overrides)
+            if "rolling_resistance_coefficient" in variant and model == "vecto" and inputs.has_axles(vehicle):
                 raise _input_error("rolling_resistance_coefficient", "model vecto uses the vehicle's per-axle rolling "
                                    "resistance (vehicle.axles); this override would have no effect")
-            payload, record = inputs.cycle(spec.cycle)
-            row["cycle_sha256"] = record[2]
+            payload, record = inputs.cycle(cycle)
+            csha = record[2]
             # The rule and message of every front end (hes::check_loading).
-            _core.check_loading(spec.payload_fraction, spec.passengers)
+            _core.check_loading(pf, pax)
         except _core.InputError as e:
-            row.update(status="error", error=_one_line(e))
-            if spec.parsed is not None:
-                resolved[id(spec.parsed)] = (row["error"], row["vehicle_sha256"], row["cycle_sha256"], None, None, None)
+            errors.append(_one_line(e))
+            vshas.append(vsha)
+            cshas.append(csha)
+            keys.append(None)
             continue
-        texts[base[2]] = base
-        payloads[record[2]] = (payload, record)
-        identity = (base[2], record[2], spec.payload_fraction, spec.passengers, spec.model, spec.overrides)
+        texts[vsha] = base
+        payloads[csha] = (payload, record)
+        identity = (vsha, csha, pf, pax, model, overrides)
         key = run_keys.get(identity)
         if key is None:
-            key = run_keys[identity] = run_key(base[2], record[2], spec)
-        row["run_key"] = key
-        variant = overrides
-        if spec.payload_fraction is not None:
-            variant["payload_fraction"] = spec.payload_fraction
-        if spec.passengers is not None:
-            variant["passengers"] = spec.passengers
-        tasks.append((spec.index, base[2], spec.model, record[2], variant))
-        if spec.parsed is not None:  # the variant dict is shared by these runs' tasks; nothing writes to it
-            resolved[id(spec.parsed)] = (None, base[2], record[2], key, spec.model, variant)
+            key = run_keys[identity] = _run_key(vsha, csha, pf, pax, model, overrides)
+        if pf is not None:
+            variant["payload_fraction"] = pf
+        if pax is not None:
+            variant["passengers"] = pax
+        errors.append(None)
+        vshas.append(vsha)
+        cshas.append(csha)
+        keys.append(key)
+        tasks.append((g, vsha, model, csha, variant))  # the variant dict is shared by the row's runs; nothing writes to it
 
+    def per_run(values, dtype=object):
+        return np.array(values, dtype=dtype)[group]
+
+    templates = [p[7] for p in parsed]
+    columns = {"run_id": run_ids}
+    for name in RUN_KEYS[1:]:
+        values = [t[name] for t in templates]
+        if name in ("vehicle", "cycle", "model"):
+            columns[name] = per_run(values)
+        elif name == "passengers":
+            mask = per_run([v is None for v in values], bool)
+            columns[name] = pd.arrays.IntegerArray(per_run([0 if v is None else v for v in values], np.int64), mask)
+        else:
+            columns[name] = per_run(values, np.float64)  # None -> NaN
+    status = columns["status"] = per_run(["error" if e is not None else None for e in errors])
+    error = columns["error"] = per_run(errors)
+    columns["run_key"] = per_run(keys)
+    columns["vehicle_sha256"] = per_run(vshas)
+    columns["cycle_sha256"] = per_run(cshas)
+
+    # The runs of each distinct row, in input order.
+    order = np.argsort(group, kind="stable")
+    ends = np.cumsum(np.bincount(group, minlength=len(parsed)))
+
+    def members(g):
+        return order[(ends[g - 1] if g else 0):ends[g]]
+
+    blocks: list = []  # (run indices, names, numbers, vehicle texts, warnings) of the runs with a summary
     reused = 0
     if store is not None:
         done = store.done()
         pending = []
         for task in tasks:
-            found = done.get(rows[task[0]]["run_key"])
+            found = done.get(keys[task[0]])
             if found is None:
                 pending.append(task)
-            else:
-                summaries[task[0]] = found
-                rows[task[0]]["status"] = "ok"
-                reused += 1
+                continue
+            names, values, pair, warned = found
+            where = members(task[0])
+            blocks.append((where, names, np.tile(np.asarray(values, dtype=np.float64), (len(where), 1)), pair,
+                           [list(warned) for _ in range(len(where))]))
+            status[where] = "ok"
+            reused += len(where)
         tasks = pending
 
+    todo = sum(len(members(t[0])) for t in tasks)
     if chunk_size is None:
         per_worker = 4 if backend == "threads" else 2
-        chunk_size = max(1, min(256 if backend == "threads" else 1000, math.ceil(len(tasks) / (workers * per_worker))))
+        chunk_size = max(1, min(256 if backend == "threads" else 1000, math.ceil(todo / (workers * per_worker))))
+    chunk_size = int(chunk_size)
     # Grouped by vehicle, model and cycle so that a chunk is few calls of simulate_many and a
-    # worker meets few distinct inputs; rows go back to input order by index.
+    # worker meets few distinct inputs; a task here is a slice of one row's runs.
     tasks.sort(key=lambda t: (t[1], t[2], t[3], t[0]))
-    jobs = []
-    for part in _chunks(tasks, int(chunk_size)):
-        jobs.append((part, {t[1]: texts[t[1]] for t in part}, {t[3]: payloads[t[3]] for t in part}))
+    jobs, part, room = [], [], chunk_size
+    for g, vsha, model, csha, variant in tasks:
+        where = members(g)
+        start = 0
+        while start < len(where):
+            take = min(room, len(where) - start)
+            part.append((where[start:start + take], vsha, model, csha, variant))
+            start += take
+            room -= take
+            if room == 0:
+                jobs.append(part)
+                part, room = [], chunk_size
+    if part:
+        jobs.append(part)
+    jobs = [(p, {t[1]: texts[t[1]] for t in p}, {t[3]: payloads[t[3]] for t in p}) for p in jobs]
 
-    bar = _Progress(len(tasks), progress)
+    bar = _Progress(todo, progress)
     unsaved: list = []
     last_save = time.monotonic()
 
     def save():
         nonlocal last_save
-        store.write_part(_frame([rows[i] for i in unsaved], [summaries[i] for i in unsaved]))
+        where = np.concatenate([b[0] for b in unsaved])
+        local, start = [], 0
+        for b in unsaved:
+            local.append((np.arange(start, start + len(b[0])),) + tuple(b[1:]))
+            start += len(b[0])
+        store.write_part(_frame({k: v[where] for k, v in columns.items()}, local, len(where)))
         unsaved.clear()
         last_save = time.monotonic()
 
-    def on_done(results):
-        for index, summary, error in results:
-            if error is None:
-                summaries[index] = summary
-                rows[index]["status"] = "ok"
-                if store is not None:  # only finished runs count as done
-                    unsaved.append(index)
-            else:
-                rows[index].update(status="error", error=error)
-        bar.update(len(results))
-        if store is not None and unsaved and (len(unsaved) >= 5000 or time.monotonic() - last_save > 10):
+    def on_done(result):
+        finished, failed = result
+        count = 0
+        for block in finished:
+            status[block[0]] = "ok"
+            blocks.append(block)
+            count += len(block[0])
+            if store is not None:  # only finished runs count as done
+                unsaved.append(block)
+        for where, message in failed:
+            status[where] = "error"
+            error[where] = message
+            count += len(where)
+        bar.update(count)
+        if store is not None and unsaved and (sum(len(b[0]) for b in unsaved) >= 5000 or time.monotonic() - last_save > 10):
             save()
 
     try:
@@ -772,25 +875,28 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
             save()
     refused = 0
     if strict:  # fresh and stored runs alike: a warning fails the run (hes::check_strict's message)
-        for i, summary in enumerate(summaries):
-            if summary is not None and summary[3]:
+        for b, (where, names, numbers, pair, warned) in enumerate(blocks):
+            keep = None
+            for j, w in enumerate(warned):
+                if not w:
+                    continue
                 try:
-                    _core.check_strict_warnings(summary[3])
+                    _core.check_strict_warnings(w)
                 except _core.InputError as e:
-                    rows[i].update(status="error", error=_one_line(e))
-                    summaries[i] = None
+                    status[where[j]] = "error"
+                    error[where[j]] = _one_line(e)
+                    keep = np.ones(len(where), dtype=bool) if keep is None else keep
+                    keep[j] = False
                     refused += 1
-    frame = _frame(rows, summaries)
+            if keep is not None:
+                blocks[b] = (where[keep], names, numbers[keep], pair, [w for w, k in zip(warned, keep) if k])
+    frame = _frame(columns, blocks, n)
     if store is not None:
         store.finish(frame)
-    frame.attrs["runs_simulated"] = len(tasks)
+    frame.attrs["runs_simulated"] = todo
     frame.attrs["runs_reused"] = reused
     frame.attrs["runs_refused_strict"] = refused
     return frame
-
-
-_TEXT_COLUMNS = frozenset(("run_id", "vehicle", "cycle", "model", "status", "error", "warnings", "run_key", "vehicle_sha256",
-                           "cycle_sha256", "vehicle_name", "fuel"))
 
 
 def _is_count(column: str) -> bool:
@@ -798,64 +904,59 @@ def _is_count(column: str) -> bool:
     return name == "steps" or name.endswith("_steps") or name == "gear_shifts"
 
 
-def _frame(rows: list, summaries: list) -> pd.DataFrame:
-    """The result table. One dtype per column whatever mix of fresh, failed and stored rows made
-    it: counts are nullable integers, other numbers float64 (NaN where absent), text objects."""
-    n = len(rows)
-    groups: dict = {}  # id(names) -> (names, row indices, number lists, text pairs)
-    for i, summary in enumerate(summaries):
-        if summary is not None:
-            group = groups.get(id(summary[0]))
-            if group is None:
-                group = groups[id(summary[0])] = (summary[0], [], [], [])
-            group[1].append(i)
-            group[2].append(summary[1])
-            group[3].append(summary[2])
-    columns = list(RUN_KEYS) + list(STATUS_COLUMNS)
-    seen = set(columns)
-    for names, _, _, _ in groups.values():
+def _frame(columns: dict, blocks: list, n: int) -> pd.DataFrame:
+    """The result table of n runs from their key and status columns (arrays, one value per run)
+    and the blocks of their summaries. One dtype per column whatever mix of fresh, failed and
+    stored rows made it: counts are nullable integers, other numbers float64 (NaN where absent),
+    text objects. The summary columns follow in the order of the runs: a layout's new names
+    where its first run is."""
+    by_layout: dict = {}  # names -> [first run, blocks]
+    for block in blocks:
+        if len(block[0]):
+            found = by_layout.setdefault(block[1], [n, []])
+            found[0] = min(found[0], int(block[0].min()))
+            found[1].append(block)
+    names_in_order = list(RUN_KEYS) + list(STATUS_COLUMNS)
+    seen = set(names_in_order)
+    for names in sorted(by_layout, key=lambda k: by_layout[k][0]):
         for name in names:
             if name not in seen and name not in VEHICLE_COLUMNS:
                 seen.add(name)
-                columns.append(name)
-    if groups:
-        columns += list(VEHICLE_COLUMNS)
-    head = len(RUN_KEYS) + len(STATUS_COLUMNS)
+                names_in_order.append(name)
+    if by_layout:
+        names_in_order += list(VEHICLE_COLUMNS)
 
-    data = {}
-    for column in columns[:head]:
-        values = [row[column] for row in rows]
-        if column == "warnings":  # a list per run that has a summary (fresh or stored), None otherwise
-            values = np.empty(n, dtype=object)
-            for i, summary in enumerate(summaries):  # element by element: numpy would stack equal-length lists
-                values[i] = None if summary is None else list(summary[3])
-            data[column] = values
-        elif column in _TEXT_COLUMNS:
-            data[column] = np.array(values, dtype=object)
-        elif column == "passengers":
-            mask = np.array([v is None for v in values], dtype=bool)
-            data[column] = pd.arrays.IntegerArray(np.array([0 if v is None else v for v in values], dtype=np.int64), mask)
-        else:
-            data[column] = np.array(values, dtype=np.float64)
-    numbers = {c: np.full(n, np.nan) for c in columns[head:] if c not in _VEHICLE_TEXTS}
-    texts = {c: np.full(n, None, dtype=object) for c in _VEHICLE_TEXTS} if groups else {}
-    for names, indices, number_lists, text_pairs in groups.values():
-        where = np.array(indices, dtype=np.intp)
-        block = np.array(number_lists, dtype=np.float64)  # None -> NaN
+    data = {name: columns[name] for name in names_in_order[:len(RUN_KEYS) + len(STATUS_COLUMNS)] if name != "warnings"}
+    warnings = np.full(n, None, dtype=object)
+    texts = {c: np.full(n, None, dtype=object) for c in _VEHICLE_TEXTS} if by_layout else {}
+    numbers = {}
+    for names, (_, group) in by_layout.items():
+        where = np.concatenate([b[0] for b in group])
+        block = group[0][2] if len(group) == 1 else np.concatenate([b[2] for b in group])
         for j, name in enumerate(names):
-            numbers[name][where] = block[:, j]
-        for j, name in enumerate(_VEHICLE_TEXTS):
-            texts[name][where] = [pair[j] for pair in text_pairs]
-    for column in columns[head:]:
-        if column in texts:
-            data[column] = texts[column]
-        elif _is_count(column):
-            values = numbers[column]
+            column = numbers.get(name)
+            if column is None:
+                column = numbers[name] = np.full(n, np.nan)
+            column[where] = block[:, j]
+        for b in group:
+            for c, text in zip(_VEHICLE_TEXTS, b[3]):
+                texts[c][b[0]] = text
+            for i, w in zip(b[0].tolist(), b[4]):  # one by one: numpy would stack equal-length lists
+                warnings[i] = list(w)
+    data["warnings"] = warnings
+    for name in names_in_order[len(RUN_KEYS) + len(STATUS_COLUMNS):]:
+        if name in texts:
+            data[name] = texts[name]
+            continue
+        values = numbers.get(name)
+        if values is None:
+            values = np.full(n, np.nan)
+        if _is_count(name):
             mask = np.isnan(values)
-            data[column] = pd.arrays.IntegerArray(np.where(mask, 0, values).astype(np.int64), mask)
+            data[name] = pd.arrays.IntegerArray(np.where(mask, 0, values).astype(np.int64), mask)
         else:
-            data[column] = numbers[column]
-    return pd.DataFrame(data, columns=columns)
+            data[name] = values
+    return pd.DataFrame(data, columns=names_in_order)
 
 
 def sweep(vehicle: Any = None, cycle: Any = None, table: Any = None, *, product: bool = False,

@@ -11,7 +11,8 @@ Each run's warnings (suspicious but valid input, docs/robustness.md rule 9) are 
 (`hes batch: run <run_id>: warning: <field>: <reason>`, the first 10, then a count).
 
 Exit status: 0 when every run succeeded, 1 when some failed (each failure is a row of the
-results and a line on stderr), 2 for a bad RUNS file or option (one line naming file, row, field)
+results and a line on stderr), 2 for a bad RUNS file or option (one line naming file, row, field;
+a run_id given to two rows is one, naming both rows)
 and, with --strict, when a run had warnings (that run is a failed row with the [strict] message).
 """
 from __future__ import annotations
@@ -79,7 +80,8 @@ def read_runs_csv(path: str) -> list[dict]:
         where.append(line_no)
     base_dir = os.path.dirname(os.path.abspath(path))
     # Check every row's shape now, so a bad cell stops the batch before anything runs.
-    normalise_runs(runs, base_dir=base_dir, field_of=lambda i, key: f"{path} row {i + 1} (line {where[i]}) {key}".rstrip())
+    normalise_runs(runs, base_dir=base_dir, field_of=lambda i, key: f"{path} row {i + 1} (line {where[i]}) {key}".rstrip(),
+                   row_name=lambda i: f"row {i + 1} (line {where[i]})")
     return runs
 
 

@@ -17,8 +17,8 @@ result frame is scattered from those arrays (only each run's warnings list is an
 
 A run that fails (a missing file, a vehicle the core rejects, a payload fraction outside [0, 1])
 gives a row with status "error" and the one-line message; the batch goes on. Runs given in a form
-that cannot describe a run at all (an unknown key, text where a number belongs) raise
-`hes.InputError` before anything runs.
+that cannot describe a run at all (an unknown key, text where a number belongs) and two runs
+with one run_id (a label of one result row) raise `hes.InputError` before anything runs.
 
 With `out`, results are written to Parquet as they come, one complete part file per chunk in
 `<out>.parts/`, then gathered into `out`; a later batch with the same `out` reads both and only
@@ -204,12 +204,13 @@ def _frame_rows(frame: pd.DataFrame):
     return [(int(i), dict(zip(labels, cells[i]))) for i in firsts], group
 
 
-def _normalise(runs: Any, base_dir=None, field_of=None):
+def _normalise(runs: Any, base_dir=None, field_of=None, row_name=None):
     """The runs in columns: (the distinct rows, each `_parse_row`'s result; each run's distinct
     row as an index array; each run's run_id, an object array). Rows are distinct objects of a
     list (a row object given several times, as in [run] * n, is checked once) or distinct rows
     of a DataFrame, checked in order of first appearance, so the first bad run is the one named.
-    A run without run_id is labelled by its index."""
+    A run without run_id is labelled by its index; two runs with one label are refused, naming
+    both (`row_name(j)`, default `field_of(j, "")`)."""
     field_of = field_of or _default_field
     from_frame = isinstance(runs, pd.DataFrame)
     if from_frame:
@@ -233,14 +234,22 @@ def _normalise(runs: Any, base_dir=None, field_of=None):
         run_ids = np.array(given, dtype=object)[group]
         unnamed = np.array([g is None for g in given], dtype=bool)[group]
         run_ids[unnamed] = np.flatnonzero(unnamed).astype(str).astype(object)
+        first: dict = {}
+        for i, run_id in enumerate(run_ids.tolist()):
+            j = first.setdefault(run_id, i)
+            if j != i:
+                how = "" if not (unnamed[i] or unnamed[j]) else " (a run without run_id is labelled by its index)"
+                name = row_name(j) if row_name is not None else field_of(j, "")
+                _error(field_of(i, "run_id"), f'"{run_id}" is already the run_id of {name}; a run_id labels one '
+                                              f"result row{how}")
     return parsed, group, run_ids
 
 
-def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None) -> list[_Spec]:
+def normalise_runs(runs: Any, *, base_dir: str | None = None, field_of=None, row_name=None) -> list[_Spec]:
     """The runs as specs (see _normalise). `field_of(i, key)` names a field in errors (default
     `runs[i].key`); relative paths resolve against `base_dir` when given. The specs of one row
     object share its parsed values."""
-    parsed, group, run_ids = _normalise(runs, base_dir, field_of)
+    parsed, group, run_ids = _normalise(runs, base_dir, field_of, row_name)
     specs = []
     for i, (g, run_id) in enumerate(zip(group.tolist(), run_ids.tolist())):
         row = parsed[g]

@@ -499,3 +499,36 @@ def test_batch_refuses_what_hes_simulate_refuses(tmp_path):
     frame = hes.batch(pd.DataFrame({"payload_fraction": [0.5, float("nan")]}), workers=1)
     assert list(frame["status"]) == ["ok", "ok"]
     assert frame["co2_g_per_km"][1] == hes.simulate(record_steps=False).summary["co2_g_per_km"]
+
+
+def test_a_run_id_labels_one_row():
+    # Two rows with one run_id would make the results ambiguous: refused before anything runs,
+    # naming the run_id and both rows, from a list or a DataFrame; a row without run_id is
+    # labelled by its index, so a given run_id "1" and an unlabelled second row meet too.
+    with pytest.raises(hes.InputError) as e:
+        hes.batch([{"run_id": "a"}, {"run_id": "b"}, {"run_id": "a", "payload_fraction": 0.5}])
+    assert e.value.field == "runs[2].run_id"
+    assert e.value.reason.startswith('"a" is already the run_id of runs[0]')
+    with pytest.raises(hes.InputError) as e:
+        hes.batch([{"run_id": "x"}] * 2)
+    assert e.value.field == "runs[1].run_id"
+    with pytest.raises(hes.InputError) as e:
+        hes.batch(pd.DataFrame({"run_id": ["p", "q", "q"], "payload_fraction": [0.1, 0.2, 0.3]}))
+    assert e.value.field == "runs[2].run_id" and "runs[1]" in e.value.reason
+    with pytest.raises(hes.InputError) as e:
+        hes.batch([{"run_id": "1"}, {}])
+    assert e.value.field == "runs[1].run_id" and "labelled by its index" in e.value.reason
+    with pytest.raises(hes.InputError) as e:
+        hes.sweep(None, None, {"run_id": ["s", "s"], "payload_fraction": [0.0, 1.0]})
+    assert e.value.field == "runs[1].run_id"
+    # Distinct labels (given or by index) run as before.
+    df = hes.batch([{"run_id": "a"}, {}, {"run_id": "b"}], workers=1)
+    assert df["run_id"].tolist() == ["a", "1", "b"] and (df["status"] == "ok").all()
+
+
+def test_hes_batch_refuses_a_run_id_given_twice(hes_command, tmp_path):
+    path = tmp_path / "runs.csv"
+    path.write_text("run_id,payload_fraction\n# a comment line\nlight,0.1\nfull,1.0\nlight,0.5\n")
+    done = subprocess.run([hes_command, "batch", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert_one_line_error(done, path, 'row 3 (line 5) run_id: "light" is already the run_id of row 1 (line 3)')
+    assert not (tmp_path / "out" / "results.parquet").exists()

@@ -3,6 +3,8 @@
     python benchmarks/bench_simulate.py [CALLS]
 
 Prints the median and best of CALLS calls (default 400) of each form, timed with perf_counter.
+A dict given again unchanged is recognised by comparison with a snapshot of it (no digest); one
+edited in place between calls has its digest taken (SHA-256 of its CBOR form).
 """
 import json
 import os
@@ -35,6 +37,13 @@ def main():
     with open(settled, "w") as f:
         f.write(text)
     written_at = time.time()
+    edited = json.loads(text)
+    masses = [edited["vehicle"]["curb_mass_kg"], edited["vehicle"]["curb_mass_kg"] + 1.0]
+
+    def flip():  # two contents in turn: each call takes the digest, the vehicle loaded for it is reused
+        masses.reverse()
+        edited["vehicle"]["curb_mass_kg"] = masses[0]
+
     vehicle, vehicle_record = hes.api.load_vehicle(None)
     cycle, cycle_record = hes.api.load_cycle(None)
     forms = [
@@ -42,7 +51,8 @@ def main():
         ("hes.simulate(record_steps=False)", lambda: hes.simulate(record_steps=False)),
         ("hes.simulate(path), a file written < 2 s ago, again", lambda: (os.utime(path), hes.simulate(path))),
         ("hes.simulate(path), a file older than 2 s, again", lambda: hes.simulate(settled)),
-        ("hes.simulate(dict)", lambda: hes.simulate(vehicle_dict)),
+        ("hes.simulate(dict), the same dict again", lambda: hes.simulate(vehicle_dict)),
+        ("hes.simulate(dict), edited in place each call (digest)", lambda: (flip(), hes.simulate(edited))),
         ("_core.run_loaded alone (preparation, run, step table)",
          lambda: hes._core.run_loaded(vehicle, cycle, [vehicle_record, cycle_record])),
         ("_core.load_vehicle_dict alone", lambda: hes._core.load_vehicle_dict(vehicle_dict)),

@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include <cstdint>
+#include <cstring>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -118,6 +119,92 @@ std::pair<nlohmann::json, std::string> dict_document(const py::dict& d) {
 struct VehicleDocument {  // a converted, not yet validated vehicle dict (load_vehicle_document)
     nlohmann::json doc;
 };
+
+// A vehicle dict seen before, recognised without its digest: hes.load_vehicle keeps a snapshot
+// of a dict it loaded (its dicts and lists copied, its leaves shared) and compares the dict with
+// it on the next call. Only exact dict, list, tuple, str, int, float, bool and None take part:
+// the leaves are then immutable, so an edit in place shows as a changed container or another
+// leaf object. Equal means the same document, hence the same CBOR form and digest: floats are
+// compared bit for bit (0.0 and -0.0 differ), ints by value, a list and a tuple alike (both are
+// JSON arrays), dict keys in any order.
+constexpr int kSnapshotDepth = 64;  // deeper trees are not snapshotted (they take the digest path)
+
+bool plain_leaf(PyObject* p) {
+    return p == Py_None || p == Py_True || p == Py_False || PyFloat_CheckExact(p) || PyLong_CheckExact(p) ||
+           PyUnicode_CheckExact(p);
+}
+
+// A new reference to the snapshot, or an empty object when the tree holds another type.
+py::object snapshot(PyObject* p, int depth) {
+    if (plain_leaf(p)) return py::reinterpret_borrow<py::object>(p);
+    if (depth > kSnapshotDepth) return py::object();
+    if (PyDict_CheckExact(p)) {
+        py::dict out;
+        PyObject* key = nullptr;
+        PyObject* value = nullptr;
+        Py_ssize_t at = 0;
+        while (PyDict_Next(p, &at, &key, &value)) {
+            if (!PyUnicode_CheckExact(key)) return py::object();
+            py::object copy = snapshot(value, depth + 1);
+            if (!copy) return py::object();
+            if (PyDict_SetItem(out.ptr(), key, copy.ptr()) != 0) throw py::error_already_set();
+        }
+        return std::move(out);
+    }
+    if (PyList_CheckExact(p) || PyTuple_CheckExact(p)) {
+        const Py_ssize_t n = PySequence_Fast_GET_SIZE(p);
+        py::list out(n);
+        for (Py_ssize_t i = 0; i < n; ++i) {
+            py::object copy = snapshot(PySequence_Fast_GET_ITEM(p, i), depth + 1);
+            if (!copy) return py::object();
+            PyList_SET_ITEM(out.ptr(), i, copy.release().ptr());
+        }
+        return std::move(out);
+    }
+    return py::object();
+}
+
+bool same_as_snapshot(PyObject* a, PyObject* s, int depth) {
+    if (a == s) return plain_leaf(a);  // the snapshot's containers are its own: only a leaf is shared
+    if (plain_leaf(a)) {
+        if (Py_TYPE(a) != Py_TYPE(s)) return false;
+        if (PyFloat_CheckExact(a)) {
+            const double x = PyFloat_AS_DOUBLE(a), y = PyFloat_AS_DOUBLE(s);
+            return std::memcmp(&x, &y, sizeof x) == 0;
+        }
+        if (PyLong_CheckExact(a) || PyUnicode_CheckExact(a)) {
+            const int equal = PyObject_RichCompareBool(a, s, Py_EQ);
+            if (equal < 0) PyErr_Clear();
+            return equal == 1;
+        }
+        return false;  // None, True, False: equal only as the same object
+    }
+    if (depth > kSnapshotDepth) return false;
+    if (PyDict_CheckExact(a)) {
+        if (!PyDict_CheckExact(s) || PyDict_GET_SIZE(a) != PyDict_GET_SIZE(s)) return false;
+        PyObject* key = nullptr;
+        PyObject* value = nullptr;
+        Py_ssize_t at = 0;
+        while (PyDict_Next(a, &at, &key, &value)) {
+            if (!PyUnicode_CheckExact(key)) return false;
+            PyObject* other = PyDict_GetItemWithError(s, key);  // borrowed
+            if (!other) {
+                PyErr_Clear();
+                return false;
+            }
+            if (!same_as_snapshot(value, other, depth + 1)) return false;
+        }
+        return true;
+    }
+    if (PyList_CheckExact(a) || PyTuple_CheckExact(a)) {
+        const Py_ssize_t n = PySequence_Fast_GET_SIZE(a);
+        if (!PyList_CheckExact(s) || PyList_GET_SIZE(s) != n) return false;
+        for (Py_ssize_t i = 0; i < n; ++i)
+            if (!same_as_snapshot(PySequence_Fast_GET_ITEM(a, i), PyList_GET_ITEM(s, i), depth + 1)) return false;
+        return true;
+    }
+    return false;
+}
 
 }  // namespace
 
@@ -240,6 +327,21 @@ void register_inputs(py::module_& m) {
         py::arg("vehicle"),
         "A vehicle dict converted (no JSON text in between) and its digest, before validation: a digest "
         "seen before needs no second validation (hes.load_vehicle).");
+    m.def(
+        "vehicle_dict_snapshot",
+        [](const py::dict& d) -> py::object {
+            py::object s = snapshot(d.ptr(), 0);
+            return s ? s : py::none();
+        },
+        py::arg("vehicle"),
+        "A copy of a vehicle dict's containers sharing its leaves, for same_vehicle_dict; None when the dict "
+        "holds a type other than dict, list, tuple, str, int, float, bool or None (exact types).");
+    m.def(
+        "same_vehicle_dict",
+        [](const py::dict& d, const py::object& snapshot_of) { return same_as_snapshot(d.ptr(), snapshot_of.ptr(), 0); },
+        py::arg("vehicle"), py::arg("snapshot"),
+        "Whether the dict holds the document of the snapshot (vehicle_dict_snapshot): then its digest is the "
+        "snapshot's. Floats compare bit for bit; a list and a tuple alike; keys in any order.");
     m.def(
         "load_vehicle_document",
         [](const VehicleDocument& d) {

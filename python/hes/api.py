@@ -104,10 +104,22 @@ def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, st
     if vehicle is None:
         return _default_vehicle()
     if isinstance(vehicle, dict):
+        # A dict loaded before and unchanged since (compared with a snapshot of it, in C++: about a
+        # tenth of the cost of its digest) is that vehicle again, with its digest.
+        known = _DICT_SNAPSHOTS.get(id(vehicle))
+        if known is not None and known[0] is not None and _core.same_vehicle_dict(vehicle, known[0]):
+            return known[1], ("vehicle", "python:dict", known[2])
         # Converted to a C++ JSON document directly: no JSON text in between. The digest is that of
         # the document's CBOR form (keys sorted), so the same content gives the same digest.
         document, digest = _core.vehicle_dict_document(vehicle)
-        return _remembered(("dict", digest), lambda: _core.load_vehicle_document(document)), ("vehicle", "python:dict", digest)
+        loaded = _remembered(("dict", digest), lambda: _core.load_vehicle_document(document))
+        # A snapshot once the dict came twice with one content (a dict edited before every call
+        # would pay for one each time and never use it). None: a type the comparison does not take.
+        snapshot = _core.vehicle_dict_snapshot(vehicle) if known is not None and known[2] == digest else None
+        if len(_DICT_SNAPSHOTS) >= 16 and id(vehicle) not in _DICT_SNAPSHOTS:
+            _DICT_SNAPSHOTS.pop(next(iter(_DICT_SNAPSHOTS)))
+        _DICT_SNAPSHOTS[id(vehicle)] = (snapshot, loaded, digest)
+        return loaded, ("vehicle", "python:dict", digest)
     is_path = isinstance(vehicle, (str, os.PathLike)) and not is_json_text(vehicle)
     if is_path:
         known = _settled_digest(vehicle)
@@ -177,6 +189,10 @@ def _remembered(key: tuple[str, str], load):
 
 
 _LOADED_VEHICLES: dict = {}  # ("bytes"|"dict", SHA-256) -> the vehicle loaded from that content (oldest first)
+# id of a vehicle dict -> (snapshot or None, loaded vehicle, digest) of its content when last loaded. The id
+# only picks the snapshot to compare with: the comparison decides, so a new dict that reuses a
+# freed one's id is compared, never trusted.
+_DICT_SNAPSHOTS: dict = {}
 
 
 def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:

@@ -224,6 +224,69 @@ def test_a_vehicle_dict_is_known_by_its_content():
     assert back.document == first.document
 
 
+def test_a_vehicle_dict_seen_before_is_recognised_by_content_not_by_object():
+    # hes.load_vehicle recognises a dict loaded before by comparing it with a snapshot (no digest
+    # taken); whatever is edited in place, the digest it gives must be the digest of the dict's
+    # content now (SHA-256 of its CBOR form, taken here afresh), and the vehicle the one loaded
+    # from that content.
+    d = json.loads(hes.api.default_vehicle_text())
+
+    def digest_now():
+        return hes._core.vehicle_dict_document(d)[1]
+
+    def loaded_digest():
+        return hes.api.load_vehicle(d)[1][2]
+
+    first = loaded_digest()
+    assert first == digest_now() and loaded_digest() == first and loaded_digest() == first  # the third: the snapshot's
+    assert hes.api._DICT_SNAPSHOTS[id(d)][0] is not None
+    fuel_map = d["engine"]["fuel_map"]["fuel_g_per_h"]
+    edits = [
+        lambda: fuel_map.__setitem__(100, fuel_map[100] * (1 + 2 ** -52)),  # one map point, the last bit
+        lambda: d["gearbox"]["gears"][2].__setitem__("ratio", d["gearbox"]["gears"][2]["ratio"] + 0.5),  # deep in a list of dicts
+        lambda: d["vehicle"].__setitem__("note", "added key"),
+        lambda: d["vehicle"].pop("note"),  # the ratio's content again
+        lambda: fuel_map.append(fuel_map.pop()),  # the same values in a changed list: the same digest
+        lambda: d["vehicle"].__setitem__("curb_mass_kg", int(d["vehicle"]["curb_mass_kg"])),  # 8000.0 -> 8000: another CBOR
+    ]
+    seen = {first}
+    for i, edit in enumerate(edits):
+        edit()
+        if "note" in d["vehicle"]:  # an unknown field: refused on every call, never taken from the snapshot
+            for _ in range(2):
+                with pytest.raises(hes.InputError) as e:
+                    hes.api.load_vehicle(d)
+                assert e.value.field == "vehicle.note"
+            continue
+        for _ in range(3):  # the second call takes a snapshot, the third and the next edit's first compare with it
+            assert loaded_digest() == digest_now(), i
+        seen.add(digest_now())
+    assert len(seen) == 4 and loaded_digest() != first  # the map point, the ratio, the integer mass
+    # A tuple is a JSON array like a list: the same content, the same digest.
+    d["engine"]["fuel_map"]["fuel_g_per_h"] = tuple(fuel_map)
+    assert loaded_digest() == digest_now() in seen
+    assert loaded_digest() == digest_now() and hes.api._DICT_SNAPSHOTS[id(d)][0] is not None
+    assert loaded_digest() == digest_now()
+    # The comparison itself: floats bit for bit (-0.0 is not 0.0: another CBOR form), ints and
+    # floats apart, bools apart from ints, keys in any order.
+    same, snapshot = hes._core.same_vehicle_dict, hes._core.vehicle_dict_snapshot
+    small = {"a": [0.0, 1, True, None, "x"], "b": {"c": (2.5,)}}
+    assert same({"b": {"c": [2.5]}, "a": [0.0, 1, True, None, "x"]}, snapshot(small))
+    for other in ({"a": [-0.0, 1, True, None, "x"], "b": {"c": (2.5,)}}, {"a": [0.0, 1.0, True, None, "x"], "b": {"c": (2.5,)}},
+                  {"a": [0.0, 1, 1, None, "x"], "b": {"c": (2.5,)}}, {"a": [0.0, 1, True, None, "x"], "b": {"c": ()}},
+                  {"a": [0.0, 1, True, None, "x"], "b": {"c": (2.5,), "d": 1}}):
+        assert not same(other, snapshot(small)), other
+        assert hes._core.vehicle_dict_document(other)[1] != hes._core.vehicle_dict_document(small)[1], other
+    # A dict holding a type the snapshot does not take (a numpy array) is digested each call.
+    import numpy as np
+
+    d["engine"]["fuel_map"]["fuel_g_per_h"] = np.array(fuel_map)
+    assert hes._core.vehicle_dict_snapshot(d) is None
+    assert loaded_digest() == digest_now() == loaded_digest()
+    d["engine"]["fuel_map"]["fuel_g_per_h"][100] += 1.0
+    assert loaded_digest() == digest_now()
+
+
 def test_input_digests_agree_between_the_python_and_cpp_front_ends(tmp_path):
     # hes.simulate takes an input's digest with hashlib, `hes run` (the C++ core) with its own
     # SHA-256 (FIPS 180-4 vectors in tests/cpp/test_run.cpp): the same file must get the same

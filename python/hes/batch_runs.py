@@ -28,6 +28,7 @@ content digests of its vehicle and cycle, its loading, model and overrides and t
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -126,30 +127,38 @@ def _label(value, fallback):
 _RUN_KEY_SET = frozenset(RUN_KEYS)
 
 
-def _parse_row(i, row, base_dir, field_of, nan_is_missing=True) -> tuple:
+def _parse_row(i, row, base_dir, field_of, nan_is_missing=True, memo=None) -> tuple:
     """One run's row checked for shape: (vehicle, cycle, payload_fraction, passengers, model,
-    overrides, run_id or None, the key columns of its result row with run_id None)."""
-    if not isinstance(row, Mapping):
+    overrides, run_id or None, the key columns of its result row with run_id None). `memo` keeps
+    the checked vehicle and cycle of this batch by object (a sweep gives one to every row)."""
+    if row.__class__ is not dict and not isinstance(row, Mapping):
         _error(field_of(i, ""), f"must be a mapping of run keys, got {type(row).__name__}")
     if not _RUN_KEY_SET.issuperset(row):
         unknown = [k for k in row if k not in _RUN_KEY_SET]
         _error(field_of(i, str(unknown[0])), "unknown run key; known: " + ", ".join(RUN_KEYS))
     get = dict.fromkeys(RUN_KEYS)
     for k, v in row.items():
-        if not _missing(v, nan_is_missing):
+        if v is None:
+            continue
+        if v.__class__ is float and v == v:  # most values of a sweep: a number, not NaN
             get[k] = v
-    vehicle = get["vehicle"]
-    if vehicle is not None and not isinstance(vehicle, (str, os.PathLike, Mapping)):
-        _error(field_of(i, "vehicle"), f"must be a path, a JSON string or a dict, got {type(vehicle).__name__}")
-    if isinstance(vehicle, (str, os.PathLike)) and not is_json_text(vehicle):
-        vehicle = _resolve(vehicle, base_dir)
-    cycle = get["cycle"]
-    if cycle is not None and not isinstance(cycle, (str, os.PathLike, Mapping, pd.DataFrame)):
-        _error(field_of(i, "cycle"), f"must be a path, a DataFrame or a dict, got {type(cycle).__name__}")
-    if isinstance(cycle, (str, os.PathLike)):
-        cycle = _resolve(cycle, base_dir)
-    pf = None if get["payload_fraction"] is None else _number(get["payload_fraction"], field_of(i, "payload_fraction"))
-    pax = None if get["passengers"] is None else _number(get["passengers"], field_of(i, "passengers"))
+        elif not _missing(v, nan_is_missing):
+            get[k] = v
+    memo = {} if memo is None else memo
+    vehicle, vehicle_label = _checked_input(memo, "vehicle", get["vehicle"], i, base_dir, field_of)
+    cycle, cycle_label = _checked_input(memo, "cycle", get["cycle"], i, base_dir, field_of)
+
+    def number(key):
+        value = get[key]
+        kind = value.__class__
+        if kind is float:
+            return value
+        if kind is int:
+            return float(value)
+        return _number(value, field_of(i, key))
+
+    pf = None if get["payload_fraction"] is None else number("payload_fraction")
+    pax = None if get["passengers"] is None else number("passengers")
     if pax is not None and float(pax).is_integer():  # the range is checked per run (hes::check_loading)
         pax = int(pax)
     elif pax is not None:  # not a whole number: a malformed run, refused up front with the rule's own reason
@@ -161,16 +170,35 @@ def _parse_row(i, row, base_dir, field_of, nan_is_missing=True) -> tuple:
     if not isinstance(model, str):
         _error(field_of(i, "model"), f"must be a preset name, got {type(model).__name__}")
     model = model.strip()
-    overrides = tuple((k, _number(get[k], field_of(i, k))) for k in OVERRIDE_KEYS if get[k] is not None)
+    overrides = tuple((k, number(k)) for k in OVERRIDE_KEYS if get[k] is not None)
     run_id = None if get["run_id"] is None else str(get["run_id"])
-    given = {"run_id": None,
-             "vehicle": _label(get["vehicle"], "embedded:" + _core.default_vehicle_name()),
-             "cycle": _label(get["cycle"], "embedded:" + _core.default_cycle_name()),
+    given = {"run_id": None, "vehicle": vehicle_label, "cycle": cycle_label,
              "payload_fraction": pf, "passengers": pax, "model": model}
     by_key = dict(overrides)
     for k in OVERRIDE_KEYS:
         given[k] = by_key.get(k)
     return vehicle, cycle, pf, pax, model, overrides, run_id, given
+
+
+def _checked_input(memo, role, value, i, base_dir, field_of):
+    """A run's vehicle or cycle checked for type, a path resolved against base_dir, and its label
+    in the result row; kept in memo by text or object (the rows keep the objects alive)."""
+    key = (role, value) if value is None or value.__class__ is str else (role, id(value))
+    found = memo.get(key)
+    if found is not None:
+        return found
+    if role == "vehicle":
+        if value is not None and not isinstance(value, (str, os.PathLike, Mapping)):
+            _error(field_of(i, "vehicle"), f"must be a path, a JSON string or a dict, got {type(value).__name__}")
+        checked = _resolve(value, base_dir) if isinstance(value, (str, os.PathLike)) and not is_json_text(value) else value
+        label = _label(value, "embedded:" + _core.default_vehicle_name())
+    else:
+        if value is not None and not isinstance(value, (str, os.PathLike, Mapping, pd.DataFrame)):
+            _error(field_of(i, "cycle"), f"must be a path, a DataFrame or a dict, got {type(value).__name__}")
+        checked = _resolve(value, base_dir) if isinstance(value, (str, os.PathLike)) else value
+        label = _label(value, "embedded:" + _core.default_cycle_name())
+    found = memo[key] = (checked, label)
+    return found
 
 
 def _default_field(i, key):
@@ -225,7 +253,8 @@ def _normalise(runs: Any, base_dir=None, field_of=None, row_name=None):
         group = np.fromiter((seen.setdefault(id(r), len(seen)) for r in rows), dtype=np.intp, count=len(rows))
         firsts = np.unique(group, return_index=True)[1] if rows else ()
         distinct = [(int(i), rows[i]) for i in firsts]
-    parsed = [_parse_row(i, row, base_dir, field_of, from_frame) for i, row in distinct]
+    memo: dict = {}
+    parsed = [_parse_row(i, row, base_dir, field_of, from_frame, memo) for i, row in distinct]
     n = len(group)
     given = [p[6] for p in parsed]
     if all(g is None for g in given):
@@ -331,6 +360,11 @@ class _Inputs:
         return found
 
 
+def _object_key(value):
+    """A run's vehicle or cycle as a key: text by value, anything else by object."""
+    return value if value is None or value.__class__ is str else id(value)
+
+
 def _input_error(field, reason):
     try:
         _core.raise_input_error(field, reason)
@@ -344,11 +378,32 @@ def run_key(vehicle_sha: str, cycle_sha: str, spec: _Spec) -> str:
 
 
 def _run_key(vehicle_sha, cycle_sha, payload_fraction, passengers, model, overrides) -> str:
-    canonical = json.dumps({"hes": _core.version(), "vehicle": vehicle_sha, "cycle": cycle_sha,
-                            "payload_fraction": payload_fraction, "passengers": passengers,
-                            "model": model, "overrides": [[k, v] for k, v in overrides]},
-                           sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(canonical.encode()).hexdigest()[:32]
+    """SHA-256 of the spec as json.dumps(spec, sort_keys=True, separators=(",", ":")) writes it
+    (keys: cycle, hes, model, overrides, passengers, payload_fraction, vehicle), put together
+    here without the encoder: a sweep hashes one spec per run. The digests are hex, so quoting
+    them is all json.dumps would do."""
+    text = "".join(('{"cycle":"', cycle_sha, '","hes":', _json_text(_core.version()), ',"model":', _json_text(model),
+                    ',"overrides":[', ",".join(f'["{k}",{_json_number(v)}]' for k, v in overrides),
+                    '],"passengers":', _json_number(passengers), ',"payload_fraction":', _json_number(payload_fraction),
+                    ',"vehicle":"', vehicle_sha, '"}'))
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+@functools.lru_cache(maxsize=64)
+def _json_text(text: str) -> str:
+    return json.dumps(text)
+
+
+def _json_number(x) -> str:
+    """A number (or None) as json.dumps writes it."""
+    if x is None:
+        return "null"
+    kind = x.__class__
+    if kind is float and math.isfinite(x):
+        return float.__repr__(x)
+    if kind is int:
+        return int.__repr__(x)
+    return json.dumps(x)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -489,7 +544,7 @@ def _layout(columns: tuple, phases: tuple):
 
 def _blocks(vehicle, runnable: list) -> list:
     """The summaries of runs of one prepared vehicle, one call of the core: runnable is [(task,
-    loaded cycle)], a task's runs sharing its cycle and variant. Per task a block (run indices,
+    loaded cycle)], a task's runs sharing its cycle and variant. Per cycle a block (run indices,
     names, numbers: a float64 array runs x names with NaN where summary.json has null, (vehicle
     name, fuel), each run's warnings as summary.json's `warnings`)."""
     cycles = []
@@ -507,10 +562,12 @@ def _blocks(vehicle, runnable: list) -> list:
         columns = tuple(columns)
         texts = (vehicle.vehicle_name, vehicle.fuel)
         start = 0
-        for t, cycle in runnable:
-            m = len(t[0])
-            names, index = _layout(columns, tuple(cycle[0].phase_names))
-            out.append((t[0], names, table[start:start + m][:, index], texts, warnings[start:start + m]))
+        for cycle, group in itertools.groupby(runnable, key=lambda r: r[1][0]):  # tasks of one cycle: one block
+            where = [t[0] for t, _ in group]
+            where = where[0] if len(where) == 1 else np.concatenate(where)
+            m = len(where)
+            names, index = _layout(columns, tuple(cycle.phase_names))
+            out.append((where, names, table[start:start + m][:, index], texts, warnings[start:start + m]))
             start += m
         return out
     records = [cycle[1] for t, cycle in runnable for _ in range(len(t[0]))]
@@ -738,27 +795,44 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
     payloads: dict = {}
     run_keys: dict = {}  # the same spec, the same key: hashed once
     errors, vshas, cshas, keys, tasks = [], [], [], [], []
+    found_inputs: dict = {}  # (vehicle, cycle, model, a rolling resistance override?) -> what they resolved to
+    loading_errors: dict = {}  # (payload_fraction, passengers) -> the loading rule's message, or None
     for g, (vehicle, cycle, pf, pax, model, overrides, _, _) in enumerate(parsed):
-        vsha = csha = None
-        try:
-            base = inputs.vehicle(vehicle)
-            if isinstance(base, Exception):
-                raise base
-            vsha = base[2]
-            variant = dict(overrides)
-            if "rolling_resistance_coefficient" in variant and model == "vecto" and inputs.has_axles(vehicle):
-                raise _input_error("rolling_resistance_coefficient", "model vecto uses the vehicle's per-axle rolling "
-                                   "resistance (vehicle.axles); this override would have no effect")
-            payload, record = inputs.cycle(cycle)
-            csha = record[2]
-            # The rule and message of every front end (hes::check_loading).
-            _core.check_loading(pf, pax)
-        except _core.InputError as e:
-            errors.append(_one_line(e))
+        rrc = any(k == "rolling_resistance_coefficient" for k, _ in overrides)
+        ikey = (_object_key(vehicle), _object_key(cycle), model, rrc)  # parsed keeps the objects alive
+        found = found_inputs.get(ikey)
+        if found is None:
+            error = vsha = csha = base = payload = record = None
+            try:
+                base = inputs.vehicle(vehicle)
+                if isinstance(base, Exception):
+                    raise base
+                vsha = base[2]
+                if rrc and model == "vecto" and inputs.has_axles(vehicle):
+                    raise _input_error("rolling_resistance_coefficient", "model vecto uses the vehicle's per-axle rolling "
+                                       "resistance (vehicle.axles); this override would have no effect")
+                payload, record = inputs.cycle(cycle)
+                csha = record[2]
+            except _core.InputError as e:
+                error = _one_line(e)
+            found = found_inputs[ikey] = (error, vsha, csha, base, payload, record)
+        error, vsha, csha, base, payload, record = found
+        if error is None:  # the rule and message of every front end (hes::check_loading)
+            error = loading_errors.get((pf, pax), False)
+            if error is False:
+                try:
+                    _core.check_loading(pf, pax)
+                    error = None
+                except _core.InputError as e:
+                    error = _one_line(e)
+                loading_errors[(pf, pax)] = error
+        if error is not None:
+            errors.append(error)
             vshas.append(vsha)
             cshas.append(csha)
             keys.append(None)
             continue
+        variant = dict(overrides)
         texts[vsha] = base
         payloads[csha] = (payload, record)
         identity = (vsha, csha, pf, pax, model, overrides)

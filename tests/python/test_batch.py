@@ -532,3 +532,23 @@ def test_hes_batch_refuses_a_run_id_given_twice(hes_command, tmp_path):
     done = subprocess.run([hes_command, "batch", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True)
     assert_one_line_error(done, path, 'row 3 (line 5) run_id: "light" is already the run_id of row 1 (line 3)')
     assert not (tmp_path / "out" / "results.parquet").exists()
+
+
+def test_run_key_is_the_digest_of_the_specs_canonical_json():
+    # run_key writes the spec's JSON itself (a sweep hashes one per run): it must be the text
+    # json.dumps(sort_keys=True, separators=(",", ":")) gives, or stored results stop matching.
+    import hashlib
+
+    def reference(vsha, csha, pf, pax, model, overrides):
+        canonical = json.dumps({"hes": hes._core.version(), "vehicle": vsha, "cycle": csha, "payload_fraction": pf,
+                                "passengers": pax, "model": model, "overrides": [[k, v] for k, v in overrides]},
+                               sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canonical.encode()).hexdigest()[:32]
+
+    vsha, csha = hashlib.sha256(b"v").hexdigest(), hashlib.sha256(b"c").hexdigest()
+    cases = [(None, None, "paper", ()), (0.5, None, "vecto", (("cda_m2", 5.0),)), (0.0, 3, 'odd "name"\\u00e9', ()),
+             (1e-300, 1000, "paper", (("cda_m2", 0.1 + 0.2), ("rolling_resistance_coefficient", 1e22),
+                                         ("final_drive_ratio", float("nan")))),
+             (-0.0, 0, "paper", (("final_drive_ratio", float("inf")),)), (1 / 3, None, "", (("cda_m2", 5e-324),))]
+    for pf, pax, model, overrides in cases:
+        assert batch_runs._run_key(vsha, csha, pf, pax, model, overrides) == reference(vsha, csha, pf, pax, model, overrides)

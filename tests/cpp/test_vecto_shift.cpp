@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "hes/distance_cycle.hpp"
 #include "hes/prepared.hpp"
 #include "hes/run.hpp"
 #include "hes/simulator.hpp"
@@ -264,8 +265,8 @@ namespace {
 // The hand-check truck with an engine whose full load falls to 0 at its maximum speed, as real
 // engines' do (800 Nm flat 1000-1800 rpm, 0 at 2500 rpm; most power at 1800 rpm), and a manual
 // box (traction interruption 2 s with VECTO's strategy; the HES rules shift at once).
-json falling_full_load_manual_truck() {
-    json j = hes_test::simple_vehicle(6);
+json falling_full_load_manual_truck(int gears = 6) {
+    json j = hes_test::simple_vehicle(gears);
     const std::vector<double> n{500, 1000, 1200, 1800, 2000, 2200, 2400, 2500}, t{500, 800, 800, 800, 700, 550, 250, 0};
     json fl;
     for (std::size_t i = 0; i < n.size(); ++i) {
@@ -282,9 +283,11 @@ json falling_full_load_manual_truck() {
 // whose engine speed lies between idle and maximum, the full-load power less aux through the gear
 // and axle efficiencies, less the road load (grade, rolling, air), over the mass with the wheels'
 // and the engine's inertia reflected to the wheel.
-double best_acceleration(double v, double grade) {
+const std::vector<double> kRatios6{6.0, 3.6, 2.2, 1.5, 1.0, 0.8};
+const std::vector<double> kRatios12{14.9, 11.6, 9.0, 7.0, 5.6, 4.4, 3.4, 2.65, 2.05, 1.6, 1.28, 1.0};
+
+double best_acceleration(double v, double grade, const std::vector<double>& ratios = kRatios6) {
     const double m = 12000, r = 0.5, rpm = kRpm, theta = std::atan(grade);
-    const std::vector<double> ratios{6.0, 3.6, 2.2, 1.5, 1.0, 0.8};
     const std::vector<double> n{500, 1000, 1200, 1800, 2000, 2200, 2400, 2500}, t{500, 800, 800, 800, 700, 550, 250, 0};
     auto full_load = [&](double w_rpm) {
         for (std::size_t i = 0; i + 1 < n.size(); ++i)
@@ -390,5 +393,86 @@ TEST(FullLoadFallback, SprintAndClimbOnAManualBoxRecoverTheGear) {
         }
         EXPECT_NEAR(s(n - 1, hes::kSpeed), 80.0, 1e-6) << strategy;
         EXPECT_NEAR(r.total.ledger_residual_kwh(), 0.0, 1e-9) << strategy;
+    }
+}
+
+
+namespace {
+
+// VECTO's driver on a distance cycle: `vdri` (the .vdri text) with the HES rules or VECTO's
+// strategy, VECTO's step scheme.
+hes::Result run_distance(const hes::Vehicle& v, const std::string& strategy, const std::string& vdri) {
+    hes::Options o = vecto_shift_options(strategy);
+    o.model.driver = hes::DriverModel::Vecto;
+    return hes::simulate(*hes::prepare(v, o), hes::distance_cycle(hes::parse_vdri_csv(vdri, "test.vdri")), true);
+}
+
+// The highest speed (m/s) at which some gear of `ratios` holds the grade at full load, by hand.
+double best_steady_speed(double grade, const std::vector<double>& ratios) {
+    double best = 0;
+    for (double vv = 5; vv < 30; vv += 0.001)
+        if (best_acceleration(vv, grade, ratios) >= 0) best = vv;
+    return best;
+}
+
+}  // namespace
+
+// The HES rules with VECTO's driver (distance steps) on a long climb near full load: 2 km flat,
+// then 8 km at 5 %, wished at 80 km/h, with the falling-full-load truck and a 6- or 12-speed box.
+// Before the fix the 6-speed hunted 4-5-4 every 15-30 s between 46.6 and 56.8 km/h (36 shifts):
+// in 4th above rated speed, the driver's fallback ranked 5th by the end speed of one step, which
+// the engine's run-down to 5th's speed lifts by about 58 kW for that step only; 5th could not
+// hold the climb and rode full load down to its downshift speed. Asserted: over the last 3 km one
+// gear, at a steady speed; no stall; at most one shift per gear on the climb; the gear's own best
+// steady speed (by hand from road load and engine power, within 1 %), and for the 6-speed the best
+// steady speed any gear allows (within 1 %). The 12-speed settles in 11th (53.9 km/h) where 10th
+// would hold 60.6 km/h: a downshift for the sustained gain (the one step it costs is the engine's
+// run-up) is not made, because the HES rules' retry takes the higher gear straight back on the
+// engine's run-down (docs/vecto.md, "Known open"). A flat full-load sprint to 90 km/h shifts up
+// the box without a shift back (no hunt on full-load accelerations).
+TEST(FullLoadFallback, HesRulesOnVectoDriverClimbWithoutHunting) {
+    const std::string climb = "<s>,<v>,<grad>,<stop>\n0,80,0,0\n2000,80,5,0\n10000,80,5,0\n";
+    const std::string sprint = "<s>,<v>,<grad>,<stop>\n0,0,0,2\n1,90,0,0\n3000,90,0,0\n";
+    for (int gears : {6, 12}) {
+        const std::vector<double>& ratios = gears == 6 ? kRatios6 : kRatios12;
+        const hes::Vehicle v = hes::load_vehicle_json(falling_full_load_manual_truck(gears).dump());
+        const hes::Result r = run_distance(v, "hes", climb);
+        const auto& s = r.steps;
+        const Eigen::Index n = s.rows();
+        ASSERT_NEAR(s(n - 1, hes::kDistance), 10000.0, 1e-6);
+        const int last_gear = static_cast<int>(s(n - 1, hes::kGear));
+        int climb_shifts = 0;
+        double v_min = 1e9, v_max = 0;
+        for (Eigen::Index k = 1; k < n; ++k) {
+            if (s(k - 1, hes::kDistance) >= 2000) ASSERT_GT(s(k, hes::kSpeed), 20.0) << gears << " gears: stalled at step " << k;
+            if (s(k, hes::kDistance) > 2000 && s(k, hes::kGear) != s(k - 1, hes::kGear)) ++climb_shifts;
+            if (s(k - 1, hes::kDistance) >= 7000) {
+                EXPECT_EQ(s(k, hes::kGear), last_gear) << gears << " gears at " << s(k, hes::kDistance) << " m";
+                v_min = std::min(v_min, s(k, hes::kSpeed)), v_max = std::max(v_max, s(k, hes::kSpeed));
+            }
+        }
+        EXPECT_LE(climb_shifts, gears - 1) << gears << " gears";
+        EXPECT_LT(v_max - v_min, 0.5) << gears << " gears";
+        const double settled = s(n - 1, hes::kSpeed) / 3.6;
+        const double own = best_steady_speed(0.05, {ratios[static_cast<std::size_t>(last_gear - 1)]});
+        EXPECT_NEAR(settled, own, 0.01 * own) << gears << " gears, gear " << last_gear;
+        const double best = best_steady_speed(0.05, ratios);
+        EXPECT_LE(settled, best * 1.001) << gears << " gears";
+        if (gears == 6) EXPECT_NEAR(settled, best, 0.01 * best);
+        EXPECT_NEAR(r.total.ledger_residual_kwh(), 0.0, 1e-9);
+
+        const hes::Result rs = run_distance(v, "hes", sprint);
+        int previous = 0, shifts = 0;
+        for (Eigen::Index k = 0; k < rs.steps.rows(); ++k) {
+            const int g = static_cast<int>(rs.steps(k, hes::kGear));
+            if (g == 0) continue;
+            if (previous != 0 && g != previous) {
+                ++shifts;
+                EXPECT_GT(g, previous) << gears << " gears: shifted back at " << rs.steps(k, hes::kTime) << " s";
+            }
+            previous = g;
+        }
+        EXPECT_LE(shifts, gears - 1) << gears << " gears";
+        EXPECT_EQ(previous, gears) << gears << " gears: the sprint ends in the top gear";
     }
 }

@@ -232,6 +232,11 @@ public:
                 for (int h = g + 1; h <= pt.gears(); ++h) {
                     const double v = full_load_speed(pt, in, h, wished, q);
                     if (v <= best_v) break;
+                    // A higher gear reaches more this one step partly on the power its engine
+                    // gives back running down to the new gear's speed, which lasts that step only.
+                    // Taken only where it can also hold the speed it reaches; one that cannot
+                    // would ride full load down to its downshift speed and shift back (a hunt).
+                    if (v0 > 0 && !holds(pt, in, h, v)) break;
                     best_v = v, best = q;
                     if (q.engine_speed <= rated) break;
                 }
@@ -350,6 +355,18 @@ private:
         // At rest: the gradient of the row's segment.
         const std::size_t i = std::min(row_, c_.rows() - 2);
         return (c_.altitude_m[i + 1] - c_.altitude_m[i]) / (c_.distance_m[i + 1] - c_.distance_m[i]);
+    }
+
+    // Whether gear g, engaged, can hold speed v on this step's grade: the point at constant speed
+    // v (over the step's distance) within full load and the engine's speed range, the clutch not
+    // open. At a held speed the engine does not change speed, so its inertia plays no part: this
+    // is what the gear sustains, not the one step of a shift into it.
+    bool holds(Powertrain& pt, const StepInput& in, int g, double v) {
+        OperatingPoint q;
+        const double dt = ds_ / v;
+        pt.set_step_dt(dt);
+        pt.solve_into(q, v, v, dt, *in.grade, g, /*engine_inertia=*/false);
+        return q.clutch != kClutchOpen && q.feasible;
     }
 
     // The end speed over this step at which gear g runs the engine exactly at full load (the

@@ -22,6 +22,7 @@
 #include "hes/distance_cycle.hpp"
 #include "../powertrain/step.hpp"
 #include "boundary.hpp"
+#include "driver.hpp"
 #include "step_input.hpp"
 
 namespace hes {
@@ -288,31 +289,47 @@ public:
     // notes 6.5), solved as every other point of this driver is, with dt = 2 ds / (v0 + v1). A
     // strategy that searched the end speed with the step's time fixed would drive a point whose
     // acceleration is not the step's (the recorded step is longer when it ends slower). false
-    // (v1 and op untouched) when not even the lowest end speed is deliverable.
-    bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op) {
-        OperatingPoint q;
-        const double v = full_load_speed(pt, in, gear, v1, q);
-        if (v >= 0) {
-            v1 = v, op = q;
-            pt.set_step_dt(2 * ds_ / std::max(in.v0 + v1, 1e-6));
-            return true;
+    // (v1 and op untouched) when not even the lowest end speed is deliverable. `op_at_v1`: op
+    // holds the (infeasible) point at v1 in `gear` over this step's distance, else it is solved.
+    // One bracketed search (boundary.hpp) over [0, v1] from rest (or a crawl when starting from
+    // rest), started at the previous full-load step's acceleration in the same gear; it ends on a
+    // feasible point within 1e-4 N m of full load or 1e-9 m/s of the limit (see driver.hpp's
+    // reduce_speed_in_gear).
+    bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op, bool op_at_v1 = false) {
+        const double v0 = in.v0, lo = v0 > 0 ? 0.0 : 0.05;
+        OperatingPoint q, at_lo;
+        if (!op_at_v1) {
+            solve_over_step(pt, in, v1, gear, q);
+            if (q.feasible) {
+                op = q;
+                return true;
+            }
         }
-        // No full-load point above the .vacc deceleration: bisection from rest (or a crawl).
-        double lo = in.v0 > 0 ? 0.0 : 0.05, hi = v1;
-        solve_over_step(pt, in, lo, gear, q);
-        if (!q.feasible) {
-            pt.set_step_dt(2 * ds_ / std::max(in.v0 + v1, 1e-6));
-            return false;
+        const double f_hi = full_load_margin(op_at_v1 ? op : q);
+        BoundarySearch search;
+        search.margin_tol = 1e-4;
+        if (ride_gear_ == gear && ride_k_ + 1 == in.k)
+            search.first_point = std::sqrt(std::max(0.0, v0 * v0 + 2 * ride_a_ * ds_));
+        bool found = false;
+        const double v = find_boundary(
+            [&](double x) {
+                solve_over_step(pt, in, x, gear, q);
+                const double f = full_load_margin(q);
+                if (f < 0) at_lo = q, found = true;
+                return f;
+            },
+            lo, std::numeric_limits<double>::quiet_NaN(), v1, f_hi, search);
+        if (!found) {
+            solve_over_step(pt, in, lo, gear, q);
+            if (!q.feasible) {
+                pt.set_step_dt(2 * ds_ / std::max(v0 + v1, 1e-6));
+                return false;
+            }
+            at_lo = q;
         }
-        OperatingPoint at_lo = q;
-        for (int it = 0; it < 40 && hi - lo > 1e-7; ++it) {
-            const double mid = 0.5 * (lo + hi);
-            solve_over_step(pt, in, mid, gear, q);
-            if (q.feasible) lo = mid, at_lo = q;
-            else hi = mid;
-        }
-        v1 = lo, op = at_lo;
-        pt.set_step_dt(2 * ds_ / std::max(in.v0 + v1, 1e-6));
+        v1 = found ? v : lo, op = at_lo;
+        ride_gear_ = gear, ride_k_ = in.k, ride_a_ = (v1 * v1 - v0 * v0) / (2 * ds_);
+        pt.set_step_dt(2 * ds_ / std::max(v0 + v1, 1e-6));
         return true;
     }
 
@@ -349,8 +366,10 @@ private:
     }
 
     double segment_grade(double s, double ds) {
-        const double h0 = c_.altitude_at(s, hint_);
+        // A step starts where the last one ended: its altitude is known.
+        const double h0 = s == end_s_ ? end_h_ : c_.altitude_at(s, hint_);
         const double h1 = c_.altitude_at(s + ds, hint_);
+        end_s_ = s + ds, end_h_ = h1;
         if (ds > 0) return (h1 - h0) / ds;
         // At rest: the gradient of the row's segment.
         const std::size_t i = std::min(row_, c_.rows() - 2);
@@ -511,6 +530,10 @@ private:
     bool mode_coast_ = false;
     double ds_ = 0;
     double last_full_load_a_ = 0;  // the last full-load step's acceleration: the next search's start
+    int ride_gear_ = 0;            // the last full-load ride's gear, step and acceleration over its distance
+    std::size_t ride_k_ = static_cast<std::size_t>(-2);
+    double ride_a_ = 0;
+    double end_s_ = std::numeric_limits<double>::quiet_NaN(), end_h_ = 0;  // the last planned step's end and its altitude
     std::vector<std::size_t> next_change_;  // the first row at or after each where the target changes
     int coast_gear_ = 0;  // the last coast search's gear, step and acceleration over its distance
     std::size_t coast_k_ = static_cast<std::size_t>(-2);

@@ -106,14 +106,14 @@ private:
         // delivers it, else VECTO's full-load ride in the gear (notes 6.5); the polygons judge
         // that point, so a climb shifts down as the speed falls.
         bool reduced = false;
-        if (!op.feasible) reduced = full_load_ride(s, driver, in, v1, op);
+        if (!op.feasible) reduced = full_load_ride(s, driver, in, v1, op, true, dt);
         int g;
         const double v_wish = wished_speed(driver, s, in, v1);
         if (v_wish != v1) {
             double v_dec = v_wish;
             OperatingPoint dec;
             s.solve_into(dec, v0, v_dec, dt, *in.grade, gear_);
-            if (!dec.feasible) full_load_ride(s, driver, in, v_dec, dec, false);
+            if (!dec.feasible) full_load_ride(s, driver, in, v_dec, dec, false, dt);
             g = choose(s, over_step(driver, in, v_dec), v_dec, dec);
         } else {
             g = choose(s, over_step(driver, in, v1), v1, op);
@@ -124,8 +124,9 @@ private:
                 shifted = true;
                 gear_ = g;
                 engaged_at_ = t0;
-                s.solve_into(op, v0, v1, over_step(driver, in, v1).dt, *in.grade, gear_);
-                if (!op.feasible) reduced = full_load_ride(s, driver, in, v1, op);
+                const double dt_v1 = over_step(driver, in, v1).dt;
+                s.solve_into(op, v0, v1, dt_v1, *in.grade, gear_);
+                if (!op.feasible) reduced = full_load_ride(s, driver, in, v1, op, true, dt_v1);
             } else {
                 last_gear_ = gear_;
                 gear_ = 0;
@@ -284,11 +285,13 @@ private:
     // (dt = 2 ds / (v0 + v1), as the loop records the step), else over the step's time, the search
     // (driver.hpp) started from the previous step's full-load acceleration where that step rode
     // full load in the same gear (`remember`: this ride is the step's, not a trial's).
+    // `op_dt`: the step length op was solved with (the driver reuses op where that is the step's
+    // own over its distance at v1).
     template <class Driver>
     bool full_load_ride(Powertrain& s, Driver& driver, const StepInput& in, double& v1, OperatingPoint& op,
-                        bool remember = true) {
+                        bool remember, double op_dt) {
         if constexpr (steps_by_distance<Driver>::value) {
-            return driver.reduce_speed_in_gear(s, in, gear_, v1, op);
+            return driver.reduce_speed_in_gear(s, in, gear_, v1, op, op_dt == over_step(driver, in, v1).dt);
         } else {
             if (!remember) return reduce_speed_in_gear(s, in, gear_, v1, op, true);
             const bool warm = reduced_gear_ == gear_ && reduced_k_ + 1 == in.k;

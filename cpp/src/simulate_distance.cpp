@@ -6,9 +6,7 @@
 // (no virtual call per step); the step table grows by doubling (no allocation per step).
 #include "simulate_distance.hpp"
 
-#include <algorithm>
 #include <cmath>
-#include <optional>
 #include <string>
 
 #include "control/shift_strategy.hpp"
@@ -28,47 +26,6 @@ std::size_t step_limit(const DistanceCycle& c) {
     for (double s : c.stop_s) stops += s;
     return static_cast<std::size_t>(4 * c.length_m() + 10 * stops / 0.5) + 100000;
 }
-
-// The HES rules on VECTO's driver. Their retry takes, where the engaged gear cannot deliver the
-// driver's wish, another gear that does for this one step; a higher gear does so partly on the
-// power its engine gives back running down from the lower gear's speed, which lasts that step
-// only. An upshift into a gear that cannot hold the speed it reached would ride full load down and
-// shift back (after the driver's fallback chose the lower gear for its sustained power, at the
-// next step). Such an upshift is not made: the step is the full-load ride in the gear before it,
-// with the rules' state as it was before the step (a copy; no allocation).
-class HesRulesOnVectoDriver {
-public:
-    explicit HesRulesOnVectoDriver(const PreparedVehicle& p) { rules_.emplace(p), before_.emplace(p); }
-
-    void at_rest() { rules_->at_rest(), gear_ = 0; }
-    int full_load_exceeded_steps() const { return rules_->full_load_exceeded_steps(); }
-    int feasible_gear(Powertrain& s, double v0, double v1, double dt, const Slope& grade, int preferred, OperatingPoint& out) {
-        return rules_->feasible_gear(s, v0, v1, dt, grade, preferred, out);
-    }
-
-    bool step(Powertrain& s, VectoDriver& driver, const StepInput& in, double& v1, OperatingPoint& op) {
-        const int before = gear_;
-        const double wished = v1;
-        before_.emplace(*rules_);
-        const bool shifted = rules_->step(s, driver, in, v1, op);
-        if (shifted && before > 0 && op.gear > before && in.v0 > 0 && !driver.holds(s, in, op.gear, v1)) {
-            double v = wished;
-            OperatingPoint q;
-            if (driver.reduce_speed_in_gear(s, in, before, v, q)) {
-                rules_.emplace(*before_);
-                v1 = v, op = q;
-                return false;
-            }
-            s.set_step_dt(2 * driver.step_distance() / std::max(in.v0 + v1, 1e-6));
-        }
-        gear_ = op.gear;
-        return shifted;
-    }
-
-private:
-    std::optional<HesShiftRules> rules_, before_;
-    int gear_ = 0;
-};
 
 template <class Shift>
 void run_distance_cycle(const PreparedVehicle& pv, const DistanceCycle& cycle, const AccelerationLimits& limits, Shift& shift,
@@ -170,7 +127,7 @@ void simulate_distance(const PreparedVehicle& pv, const DistanceCycle& cycle, co
         VectoShiftStrategy shift(pv);
         run_distance_cycle(pv, cycle, limits, shift, record_steps, res);
     } else {
-        HesRulesOnVectoDriver shift(pv);
+        HesShiftRules shift(pv);
         run_distance_cycle(pv, cycle, limits, shift, record_steps, res);
     }
 }

@@ -17,7 +17,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <limits>
 #include <vector>
 
 #include "hes/distance_cycle.hpp"
@@ -222,33 +221,7 @@ public:
                 const double w = best.engine_speed * pt.prepared().gears[h - 1].ratio / pt.prepared().gears[best.gear - 1].ratio;
                 return w <= eng.max_speed && eng.full_load_torque(w, cursor) * w > best.full_load * best.engine_speed;
             };
-            // Slowing down at full load in the preferred gear (a climb it cannot hold): the gear
-            // with the most power to spare at the present speed, judged engaged (spare), then
-            // its full-load point this step, the downshift's engine run-up included. Judged by
-            // the one step instead, a lower gear loses by that run-up (about a quarter of its
-            // power for the step) every time, and the vehicle stays in the higher gear at its
-            // lower steady speed. (The HES rules' retry would take the higher gear straight back
-            // on the engine's run-down: simulate_distance.cpp's HesRulesOnVectoDriver keeps it.)
-            bool chosen = false;
-            const double spare_pref = v0 > 0 && best_v >= 0 ? spare(pt, in, preferred_gear, v0) : 0.0;
-            if (spare_pref < 0) {
-                int g_best = preferred_gear;
-                double s_best = spare_pref;
-                for (int dir : {-1, 1}) {
-                    double s_prev = spare_pref;
-                    for (int h = g + dir; h >= 1 && h <= pt.gears(); h += dir) {
-                        const double sp = spare(pt, in, h, v0);
-                        if (!(sp > s_prev)) break;  // past the engine's power peak, or beyond its speed range
-                        s_prev = sp;
-                        if (sp > s_best) g_best = h, s_best = sp;
-                    }
-                }
-                if (g_best != preferred_gear) {
-                    const double v = full_load_speed(pt, in, g_best, wished, q);
-                    if (v >= 0) best_v = v, best = q, chosen = true;
-                }
-            }
-            if (!chosen && (best_v < 0 || best.engine_speed < rated)) {
+            if (best_v < 0 || best.engine_speed < rated) {
                 for (int h = g - 1; h >= 1 && more_power(h); --h) {
                     const double v = full_load_speed(pt, in, h, wished, q);
                     if (v <= best_v && best_v >= 0) break;
@@ -256,7 +229,7 @@ public:
                     if (v >= 0 && q.engine_speed >= rated) break;
                 }
             }
-            if (!chosen && best_v >= 0 && best.gear == preferred_gear && best.engine_speed > rated) {
+            if (best_v >= 0 && best.gear == preferred_gear && best.engine_speed > rated) {
                 for (int h = g + 1; h <= pt.gears(); ++h) {
                     const double v = full_load_speed(pt, in, h, wished, q);
                     if (v <= best_v) break;
@@ -403,20 +376,6 @@ private:
         return (c_.altitude_m[i + 1] - c_.altitude_m[i]) / (c_.distance_m[i + 1] - c_.distance_m[i]);
     }
 
-public:
-    // What gear g, engaged, has to spare at full load holding speed v on this step's grade (W at
-    // the engine; < 0 where the grade slows the vehicle even at full load); -inf where it cannot
-    // turn there (over the engine's maximum speed, or below idle with the clutch open).
-    double spare(Powertrain& pt, const StepInput& in, int g, double v) {
-        OperatingPoint q;
-        const double dt = ds_ / v;
-        pt.set_step_dt(dt);
-        pt.solve_into(q, v, v, dt, *in.grade, g, /*engine_inertia=*/false);
-        if (q.clutch == kClutchOpen || q.engine_speed > pt.prepared().vehicle->engine.max_speed * (1 + 1e-12))
-            return -std::numeric_limits<double>::infinity();
-        return (q.full_load - q.engine_torque) * q.engine_speed;
-    }
-
     // Whether gear g, engaged, can hold speed v on this step's grade: the point at constant speed
     // v (over the step's distance) within full load and the engine's speed range, the clutch not
     // open. At a held speed the engine does not change speed, so its inertia plays no part: this
@@ -429,7 +388,6 @@ public:
         return q.clutch != kClutchOpen && q.feasible;
     }
 
-private:
     // The end speed over this step at which gear g runs the engine exactly at full load (the
     // point in `out`), or -1 when g cannot deliver even braking at the limit, or can deliver
     // `wished` (then no full-load point lies below it).

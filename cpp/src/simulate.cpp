@@ -65,19 +65,22 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         const double target = driver.target(in);
         double v1 = target;
         bool shifted = false;
+        double fuel_map_rate;
         powertrain.begin_step(dt, history);
         if (v <= 0 && v1 <= 0) {
             op = powertrain.standstill();
+            fuel_map_rate = powertrain.fuel_rate_at_rest();
             at_rest(shift, t0);
         } else {
             shifted = shift.step(powertrain, driver, in, v1, op);
+            fuel_map_rate = powertrain.fuel_rate(op);
         }
         const double step_distance = 0.5 * (v + v1) * dt;
         distance_m += step_distance;
         const int phase = cycle.phase[k];
         const double cf = phase >= 0 ? phase_factor[phase] : default_factor;
-        const auto [fuel_map_rate, fuel_rate, co2_rate] =
-            close_step(powertrain.fuel_rate(op), cf, co2_from_map, co2_per_fuel, op, v + v1 > 0, dt, history);
+        const StepRates rates = close_step(fuel_map_rate, cf, co2_from_map, co2_per_fuel, op, v + v1 > 0, dt, history);
+        const double fuel_rate = rates.fuel, co2_rate = rates.co2;
         const double deficit = target - v1;
         // Into the step's phase only; the whole-cycle summary is the sum of the phases (below).
         accumulate(phase >= 0 ? res.phases[phase] : res.total, op, dt, step_distance, deficit, fuel_map_rate * dt,

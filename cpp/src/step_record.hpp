@@ -63,12 +63,18 @@ inline void merge_field(double& into, double v, std::false_type /*max*/) { into 
 using Sum = std::true_type;
 using Max = std::false_type;
 
+// A step's ledger powers (W) over dt into energies (kWh), term by term. The arrays never overlap
+// (restrict lets the compiler add two terms per instruction; each term's arithmetic is unchanged).
+inline void add_energy(double* __restrict kwh, const double* __restrict p, double dt) {
+    for (int t = 0; t < kEnergyTermCount; ++t) kwh[t] += p[t] * dt * kJouleToKwh;
+}
+
 // One step into its phase's summary, from HES_SUMMARY_FIELDS.
 inline void accumulate(Summary& s, const OperatingPoint& op, double dt, double distance_m, double deficit_mps,
                 double fuel_map_kg, double fuel_kg, double co2_kg, bool shifted) {
     const bool reduced = deficit_mps > kSpeedTolerance;
     const double e_kwh = op.p_engine * dt * kJouleToKwh;
-    for (int t = 0; t < kEnergyTermCount; ++t) s.energy_kwh[t] += op.p[t] * dt * kJouleToKwh;
+    add_energy(s.energy_kwh, op.p, dt);
 #define HES_ACCUMULATE(name, type, merge, step) merge_field(s.name, step, merge{});
     HES_SUMMARY_FIELDS(HES_ACCUMULATE)
 #undef HES_ACCUMULATE

@@ -173,21 +173,7 @@ public:
     // behind, the trace's speed dt after the time it was where the vehicle is, and 0 if the trace
     // came to rest within that dt; once the vehicle is at rest where the trace rested, the two are
     // back in step (it drives off when the trace does).
-    double target(const StepInput& in) {
-        if (!by_distance_) return c_.speed_mps[in.k + 1];
-        if (in.k > 0) x_ += 0.5 * (v_prev_ + in.v0) * (c_.time_s[in.k] - c_.time_s[in.k - 1]);
-        v_prev_ = in.v0;
-        const std::size_t k = in.k;
-        double tau = trace_time(k);
-        if (tau < in.t0 && in.v0 <= 0 && rests_within(tau, in.t0 + in.dt)) {
-            offset_ = x_trace_[k] - x_;  // stopped where the trace stopped (a little short of it)
-            tau = in.t0;
-        }
-        tau_ = tau;
-        if (tau >= in.t0) return target_ = c_.speed_mps[k + 1];
-        if (rests_within(tau, tau + in.dt)) return target_ = 0.0;
-        return target_ = speed_at(tau + in.dt);
-    }
+    double target(const StepInput& in) { return by_distance_ ? target_by_distance(in) : c_.speed_mps[in.k + 1]; }
 
     // The end speed the driver wishes for step k, for a shift strategy's decision. A trace step
     // that the vehicle rolls through with the clutch open (in neutral it needs neither traction
@@ -233,6 +219,21 @@ public:
     }
 
 private:
+    double target_by_distance(const StepInput& in) {
+        if (in.k > 0) x_ += 0.5 * (v_prev_ + in.v0) * (c_.time_s[in.k] - c_.time_s[in.k - 1]);
+        v_prev_ = in.v0;
+        const std::size_t k = in.k;
+        double tau = trace_time(k);
+        if (tau < in.t0 && in.v0 <= 0 && rests_within(tau, in.t0 + in.dt)) {
+            offset_ = x_trace_[k] - x_;  // stopped where the trace stopped (a little short of it)
+            tau = in.t0;
+        }
+        tau_ = tau;
+        if (tau >= in.t0) return target_ = c_.speed_mps[k + 1];
+        if (rests_within(tau, tau + in.dt)) return target_ = 0.0;
+        return target_ = speed_at(tau + in.dt);
+    }
+
     // The trace time the vehicle's position belongs to: the step's start time when the vehicle is
     // on the trace or ahead (within a micrometre), else the time the trace was where the vehicle is.
     double trace_time(std::size_t k) {

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstring>
 
 #include "clutch.hpp"
 #include "engine.hpp"
@@ -40,7 +41,31 @@ public:
     // The step's length alone (a distance-based driver's search changes dt with the end speed).
     void set_step_dt(double dt) { st_.step_dt = dt; }
 
-    OperatingPoint standstill() { return hes::standstill(p_.engine, st_); }
+    // At rest the engine idles: the same point step after step, except through the VECTO step
+    // scheme's inertia term (the engine speed before, the step's length). Solved once per such
+    // pair, and its fuel rate (fuel_rate_at_rest) looked up once.
+    const OperatingPoint& standstill() {
+        const bool eos = p_.engine.end_of_step;
+        const double speed = eos ? st_.history.speed : 0.0, dt = eos ? st_.step_dt : 0.0;
+        if (!rest_.known || !same_bits(speed, rest_.speed) || !same_bits(dt, rest_.dt)) {
+            rest_.op = hes::standstill(p_.engine, st_);
+            rest_.known = true, rest_.fuel_known = false;
+            rest_.speed = speed, rest_.dt = dt;
+        }
+        return rest_.op;
+    }
+    // fuel_rate(standstill()), right after standstill().
+    double fuel_rate_at_rest() {
+        if (!rest_.fuel_known) {
+            const int outside = st_.fuel_map_outside_steps;
+            rest_.fuel = fuel_map_rate(p_.engine, rest_.op, st_);
+            rest_.outside = st_.fuel_map_outside_steps - outside;
+            rest_.fuel_known = true;
+        } else {
+            st_.fuel_map_outside_steps += rest_.outside;  // counted per step, as a lookup would
+        }
+        return rest_.fuel;
+    }
 
     // The engine speed at the end of the previous step (what the VECTO step scheme's inertia uses).
     double history_speed() const { return st_.history.speed; }
@@ -147,10 +172,21 @@ public:
     }
 
 private:
+    static bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+    struct Rest {
+        bool known = false, fuel_known = false;
+        double speed = 0, dt = 0;  // the key (0 without the VECTO step scheme)
+        OperatingPoint op;
+        double fuel = 0;
+        int outside = 0;  // whether the lookup fell outside a triangulated fuel map
+    };
+
     const PreparedVehicle& p_;
     const Vehicle& v_;
     const Engine& e_;
     RunState& st_;
+    Rest rest_;
 };
 
 }  // namespace hes

@@ -10,10 +10,16 @@
 
 namespace hes {
 
+class RowMap;
+
+// The cells of a map's last lookup: the pair of rows (row, row + 1) around s and, in each, the
+// segment around x, as point indices into the map. Valid only for the map it names (a fresh
+// cursor, or one of another map, takes the general lookup once). One cursor per map.
 struct RowMapCursor {
+    const RowMap* map = nullptr;
     std::size_t row = 0;
-    std::size_t col_lo = 0;
-    std::size_t col_hi = 0;
+    std::size_t col_lo = 0;  // in row `row`
+    std::size_t col_hi = 0;  // in row `row + 1`
 };
 
 // z(s, x) on rows of constant s (e.g. engine speed); each row has its own strictly increasing x
@@ -29,23 +35,21 @@ public:
            const std::string& field, bool extrapolate_x);
 
     double operator()(double s, double x, RowMapCursor& c) const {
-        // Fast path: (s, x) strictly inside the cells the cursor points at (the usual case from
-        // one step to the next). Strictly, so that the general lookup below would find the same
-        // brackets and compute the same expression: the same bits.
-        const std::size_t r = c.row;
-        if (r + 1 < row_s_.size()) {
-            const double s0 = row_s_[r], s1 = row_s_[r + 1];
-            if (s0 < s && s < s1) {
-                const std::size_t* rb = row_begin_.data() + r;
-                const double* x0 = x_.data() + rb[0];
-                const double* x1 = x_.data() + rb[1];
-                const std::size_t i = c.col_lo, j = c.col_hi;
-                if (i + 1 < rb[1] - rb[0] && j + 1 < rb[2] - rb[1] && x0[i] < x && x < x0[i + 1] && x1[j] < x && x < x1[j + 1]) {
-                    const double* z0 = z_.data() + rb[0];
-                    const double* z1 = z_.data() + rb[1];
-                    const double a = z0[i] + (x - x0[i]) / (x0[i + 1] - x0[i]) * (z0[i + 1] - z0[i]);
-                    const double b = z1[j] + (x - x1[j]) / (x1[j + 1] - x1[j]) * (z1[j + 1] - z1[j]);
-                    return a + (s - s0) / (s1 - s0) * (b - a);
+        // Fast path: (s, x) inside the cells the cursor holds (the usual case from one step to the
+        // next), strictly, so that the general lookup below would find the same brackets and
+        // compute the same expression: the same bits. A row's first and last segments reach to
+        // -inf and +inf (an extrapolating map extends them; a map that holds its end values keeps
+        // no cursor). The spans (x1 - x0, z1 - z0, s1 - s0) were computed when the map was
+        // built, as the expression would compute them.
+        if (c.map == this) {
+            const RowSpan& r = span_[c.row];
+            if (r.s0 < s && s < r.s1) {
+                const Segment& p = seg_[c.col_lo];
+                const Segment& q = seg_[c.col_hi];
+                if (p.lo < x && x < p.hi && q.lo < x && x < q.hi) {
+                    const double a = p.z0 + (x - p.x0) / p.dx * p.dz;
+                    const double b = q.z0 + (x - q.x0) / q.dx * q.dz;
+                    return a + (s - r.s0) / r.ds * (b - a);
                 }
             }
         }
@@ -65,24 +69,26 @@ public:
     const std::vector<double>& x() const { return x_; }
     const std::vector<double>& z() const { return z_; }
     bool empty() const { return row_s_.empty(); }
-    // Linear interpolation within row r at x.
-    double row_value(std::size_t r, double xq, std::size_t& col) const {
-        const std::size_t b = row_begin_[r];
-        const std::size_t n = row_begin_[r + 1] - b;
-        const double* xr = x_.data() + b;
-        const double* zr = z_.data() + b;
-        if (!extrapolate_x_) {
-            if (xq <= xr[0]) return zr[0];
-            if (xq >= xr[n - 1]) return zr[n - 1];
-        }
-        const std::size_t i = find_bracket(xr, n, xq, col);
-        return zr[i] + (xq - xr[i]) / (xr[i + 1] - xr[i]) * (zr[i + 1] - zr[i]);
-    }
 
 private:
+    // From point i to the next in its row (the last point of a row starts no segment): where it
+    // applies, (lo, hi) = (x0, x1) but -inf for a row's first segment and +inf for its last.
+    struct Segment {
+        double lo, hi, x0, z0, dx, dz;
+    };
+    // Row r and the next: their speeds, and where their segments lie (the first point index, and
+    // the offset of the last segment from it, of each row).
+    struct RowSpan {
+        double s0, s1, ds;
+        std::size_t b0, b1, m0, m1;
+    };
+    double searched(double s, double x) const;
+
     std::vector<double> row_s_;
     std::vector<std::size_t> row_begin_;  // rows() + 1 offsets into x_ and z_
     std::vector<double> x_, z_;
+    std::vector<Segment> seg_;  // per point
+    std::vector<RowSpan> span_;  // per row but the last
     bool extrapolate_x_ = false;
 };
 

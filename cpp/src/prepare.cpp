@@ -129,6 +129,13 @@ double area_between(const Curve1D& fl, double a, double b) {
 
 }  // namespace
 
+void derive_road_constants(RoadLoadParams& r) {
+    // The products in the order road_forces() multiplies them, so the forces keep their bits.
+    r.rolling_force_n = r.rolling_resistance_coefficient * r.mass_kg * kGravity;
+    r.weight_n = r.mass_kg * kGravity;
+    r.air_drag_n_s2pm2 = 0.5 * kAirDensity * r.cda_m2;
+}
+
 double ShiftLine::speed_at(double t) const {
     const std::size_t n = torque_nm.size();
     std::size_t i = 0;
@@ -196,6 +203,7 @@ std::shared_ptr<const PreparedVehicle> prepare(const Vehicle& vehicle, const Opt
     r.vecto_air_drag = o.air_drag == AirDragModel::Vecto;
     r.wheel_radius_m = v->wheel_radius_m;
     r.wheels_inertia_kgm2 = v->wheels_inertia_kgm2;
+    derive_road_constants(r);
 
     p->final_drive = make_stage(v->final_drive, o.loss_maps, "final_drive.loss_map");
     for (std::size_t i = 0; i < v->gearbox.gears.size(); ++i)
@@ -263,6 +271,7 @@ std::shared_ptr<const PreparedVehicle> prepare(const PreparedVehicle& base, cons
         if (v.crosswind_model == "vecto_declaration")
             p->road.crosswind = std::make_shared<const Curve1D>(vecto_crosswind_factor(v.category, x.cda_m2));
     }
+    derive_road_constants(p->road);
     if (x.final_drive_ratio > 0) {
         p->final_drive_gear = std::make_shared<const GearStage>(with_ratio(v.final_drive, x.final_drive_ratio));
         p->final_drive = make_stage(*p->final_drive_gear, base.options.model.loss_maps, "final_drive.loss_map");

@@ -43,7 +43,13 @@ struct RoadLoadParams {
     std::shared_ptr<const Curve1D> crosswind;   // k(v) over m/s
     bool vecto_air_drag = false;                // k extrapolated above the table, exact step-mean power
     double wheel_radius_m = 0, wheels_inertia_kgm2 = 0;
+    // From the above (derive_road_constants), as the road-load expressions compute them:
+    double rolling_force_n = 0;  // rolling resistance coefficient x m g, times cos(angle) on a slope
+    double weight_n = 0;         // m g
+    double air_drag_n_s2pm2 = 0; // rho / 2 x CdA, times the crosswind factor and v^2
 };
+// Computes the derived road-load constants after mass, rolling resistance or CdA change.
+void derive_road_constants(RoadLoadParams& r);
 
 struct ClutchParams {
     ClutchModel model = ClutchModel::Paper;

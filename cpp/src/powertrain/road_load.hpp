@@ -26,16 +26,15 @@ inline double extrapolated_crosswind(const Curve1D& cw, double v, double held) {
 
 inline RoadForces road_forces(const RoadLoadParams& r, const StepKinematics& s, const Slope& grade, std::size_t& cw_cursor) {
     RoadForces f;
-    const double m = r.mass_kg;
     const double vm = s.vm, v0 = s.v0, v1 = s.v1;
-    f.roll = r.rolling_resistance_coefficient * m * kGravity * grade.cos;
+    f.roll = r.rolling_force_n * grade.cos;  // c_rr m g cos
     double k = (*r.crosswind)(vm, cw_cursor);
     if (r.vecto_air_drag) k = extrapolated_crosswind(*r.crosswind, vm, k);
-    f.air = 0.5 * kAirDensity * r.cda_m2 * k * vm * vm;
+    f.air = r.air_drag_n_s2pm2 * k * vm * vm;  // rho / 2 CdA k v^2
     if (r.vecto_air_drag && std::abs(v1 - v0) > 1e-12)  // exact mean power for linear v(t)
-        f.air = 0.5 * kAirDensity * r.cda_m2 * k * (v1 * v1 * v1 * v1 - v0 * v0 * v0 * v0) / (4 * s.a * s.dt) / vm;
-    f.grade = m * kGravity * grade.sin;
-    f.acc = m * s.a;
+        f.air = r.air_drag_n_s2pm2 * k * (v1 * v1 * v1 * v1 - v0 * v0 * v0 * v0) / (4 * s.a * s.dt) / vm;
+    f.grade = r.weight_n * grade.sin;
+    f.acc = r.mass_kg * s.a;
     return f;
 }
 

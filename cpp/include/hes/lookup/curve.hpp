@@ -18,11 +18,15 @@ public:
     Curve1D(std::vector<double> x, std::vector<double> y, const std::string& field);
 
     double operator()(double x, std::size_t& cursor) const {
-        const std::size_t n = x_.size();
-        if (x <= x_[0]) return y_[0];
-        if (x >= x_[n - 1]) return y_[n - 1];
-        const std::size_t i = find_bracket(x_.data(), n, x, cursor);
-        return y_[i] + (x - x_[i]) / (x_[i + 1] - x_[i]) * (y_[i + 1] - y_[i]);
+        // Fast path: x strictly inside the cursor's segment (the usual case from one step to the
+        // next), where the general lookup would find that segment and compute the same
+        // expression; the spans (x1 - x0, y1 - y0) were computed when the curve was built.
+        const std::size_t i = cursor;
+        if (i < seg_.size()) {
+            const Segment& s = seg_[i];
+            if (s.x0 < x && x < s.x1) return s.y0 + (x - s.x0) / s.dx * s.dy;
+        }
+        return lookup(x, cursor);
     }
     double operator()(double x) const {
         std::size_t c = 0;
@@ -31,20 +35,24 @@ public:
     // This curve and `other`, which has the same x points (same_axis), at one x: one bracket
     // search and one interpolation weight for both, the same bits as two separate lookups.
     void pair_at(const Curve1D& other, double x, std::size_t& cursor, double& y, double& y_other) const {
-        const std::size_t n = x_.size();
-        const double* yo = other.y_.data();
-        if (x <= x_[0]) {
-            y = y_[0], y_other = yo[0];
-            return;
+        std::size_t i = cursor;
+        if (!(i < seg_.size() && seg_[i].x0 < x && x < seg_[i].x1)) {
+            const std::size_t n = x_.size();
+            if (x <= x_[0]) {
+                y = y_[0], y_other = other.y_[0];
+                return;
+            }
+            if (x >= x_[n - 1]) {
+                y = y_[n - 1], y_other = other.y_[n - 1];
+                return;
+            }
+            i = find_bracket(x_.data(), n, x, cursor);
         }
-        if (x >= x_[n - 1]) {
-            y = y_[n - 1], y_other = yo[n - 1];
-            return;
-        }
-        const std::size_t i = find_bracket(x_.data(), n, x, cursor);
-        const double w = (x - x_[i]) / (x_[i + 1] - x_[i]);
-        y = y_[i] + w * (y_[i + 1] - y_[i]);
-        y_other = yo[i] + w * (yo[i + 1] - yo[i]);
+        const Segment& s = seg_[i];
+        const Segment& o = other.seg_[i];
+        const double w = (x - s.x0) / s.dx;
+        y = s.y0 + w * s.dy;
+        y_other = o.y0 + w * o.dy;
     }
     // Whether both curves have bit for bit the same x points.
     bool same_axis(const Curve1D& other) const;
@@ -53,7 +61,21 @@ public:
     bool empty() const { return x_.empty(); }
 
 private:
+    // From point i to the next.
+    struct Segment {
+        double x0, x1, y0, dx, dy;
+    };
+    // The general lookup: the end values held, else the bracket from the cursor's hint.
+    double lookup(double x, std::size_t& cursor) const {
+        const std::size_t n = x_.size();
+        if (x <= x_[0]) return y_[0];
+        if (x >= x_[n - 1]) return y_[n - 1];
+        const Segment& s = seg_[find_bracket(x_.data(), n, x, cursor)];
+        return s.y0 + (x - s.x0) / s.dx * s.dy;
+    }
+
     std::vector<double> x_, y_;
+    std::vector<Segment> seg_;
 };
 
 }  // namespace hes

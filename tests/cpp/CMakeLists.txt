@@ -13,7 +13,8 @@ add_executable(hes_tests
   test_robustness.cpp
   test_distance_cycle.cpp
   test_vecto_shift.cpp
-  test_hot_path.cpp)
+  test_hot_path.cpp
+  test_lookup_paths.cpp)
 target_link_libraries(hes_tests PRIVATE hes::core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_compile_definitions(hes_tests PRIVATE
   HES_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HES_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")

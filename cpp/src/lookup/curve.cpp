@@ -28,6 +28,32 @@ Curve1D::Curve1D(std::vector<double> x, std::vector<double> y, const std::string
     for (std::size_t i = 0; i + 1 < x_.size(); ++i) seg_.push_back({x_[i], x_[i + 1], y_[i], x_[i + 1] - x_[i], y_[i + 1] - y_[i]});
 }
 
+double Curve1D::lookup(double x, std::size_t& cursor) const {
+    const std::size_t n = x_.size();
+    if (x <= x_[0]) return y_[0];
+    if (x >= x_[n - 1]) return y_[n - 1];
+    const Segment& s = seg_[find_bracket(x_.data(), n, x, cursor)];
+    return s.y0 + (x - s.x0) / s.dx * s.dy;
+}
+
+void Curve1D::pair_lookup(const Curve1D& other, double x, std::size_t& cursor, double& y, double& y_other) const {
+    const std::size_t n = x_.size();
+    if (x <= x_[0]) {
+        y = y_[0], y_other = other.y_[0];
+        return;
+    }
+    if (x >= x_[n - 1]) {
+        y = y_[n - 1], y_other = other.y_[n - 1];
+        return;
+    }
+    const std::size_t i = find_bracket(x_.data(), n, x, cursor);
+    const Segment& s = seg_[i];
+    const Segment& o = other.seg_[i];
+    const double w = (x - s.x0) / s.dx;
+    y = s.y0 + w * s.dy;
+    y_other = o.y0 + w * o.dy;
+}
+
 bool Curve1D::same_axis(const Curve1D& other) const {
     return x_.size() == other.x_.size() && std::memcmp(x_.data(), other.x_.data(), x_.size() * sizeof(double)) == 0;
 }

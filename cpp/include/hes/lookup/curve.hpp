@@ -35,24 +35,16 @@ public:
     // This curve and `other`, which has the same x points (same_axis), at one x: one bracket
     // search and one interpolation weight for both, the same bits as two separate lookups.
     void pair_at(const Curve1D& other, double x, std::size_t& cursor, double& y, double& y_other) const {
-        std::size_t i = cursor;
-        if (!(i < seg_.size() && seg_[i].x0 < x && x < seg_[i].x1)) {
-            const std::size_t n = x_.size();
-            if (x <= x_[0]) {
-                y = y_[0], y_other = other.y_[0];
-                return;
-            }
-            if (x >= x_[n - 1]) {
-                y = y_[n - 1], y_other = other.y_[n - 1];
-                return;
-            }
-            i = find_bracket(x_.data(), n, x, cursor);
+        const std::size_t i = cursor;
+        if (i < seg_.size() && seg_[i].x0 < x && x < seg_[i].x1) {
+            const Segment& s = seg_[i];
+            const Segment& o = other.seg_[i];
+            const double w = (x - s.x0) / s.dx;
+            y = s.y0 + w * s.dy;
+            y_other = o.y0 + w * o.dy;
+            return;
         }
-        const Segment& s = seg_[i];
-        const Segment& o = other.seg_[i];
-        const double w = (x - s.x0) / s.dx;
-        y = s.y0 + w * s.dy;
-        y_other = o.y0 + w * o.dy;
+        pair_lookup(other, x, cursor, y, y_other);
     }
     // Whether both curves have bit for bit the same x points.
     bool same_axis(const Curve1D& other) const;
@@ -65,14 +57,10 @@ private:
     struct Segment {
         double x0, x1, y0, dx, dy;
     };
-    // The general lookup: the end values held, else the bracket from the cursor's hint.
-    double lookup(double x, std::size_t& cursor) const {
-        const std::size_t n = x_.size();
-        if (x <= x_[0]) return y_[0];
-        if (x >= x_[n - 1]) return y_[n - 1];
-        const Segment& s = seg_[find_bracket(x_.data(), n, x, cursor)];
-        return s.y0 + (x - s.x0) / s.dx * s.dy;
-    }
+    // The general lookups (out of line; the fast paths above are the common case): the end values
+    // held, else the bracket found from the cursor's hint.
+    double lookup(double x, std::size_t& cursor) const;
+    void pair_lookup(const Curve1D& other, double x, std::size_t& cursor, double& y, double& y_other) const;
 
     std::vector<double> x_, y_;
     std::vector<Segment> seg_;

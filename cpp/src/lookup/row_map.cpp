@@ -113,6 +113,7 @@ double RowMap::lookup(double s, double x, RowMapCursor& c) const {
     }
     c.map = this;
     c.row = to, c.col_lo = lo, c.col_hi = hi;
+    c.span = sp + to, c.lo = sg + lo, c.hi = sg + hi;
     const Segment &p = sg[lo], &q = sg[hi];
     if (below) return p.z0 + (x - p.x0) / p.dx * p.dz;
     if (above) return q.z0 + (x - q.x0) / q.dx * q.dz;

@@ -12,11 +12,29 @@ namespace hes {
 
 class RowMap;
 
+namespace detail {
+// From point i of a row map to the next in its row (the last point of a row starts no segment):
+// where it applies, (lo, hi) = (x0, x1) but -inf for a row's first segment and +inf for its last.
+struct RowSegment {
+    double lo, hi, x0, z0, dx, dz;
+};
+// Row r of a row map and the next: their speeds, and where their segments lie (the first point
+// index, and the offset of the last segment from it, of each row).
+struct RowSpan {
+    double s0, s1, ds;
+    std::size_t b0, b1, m0, m1;
+};
+}  // namespace detail
+
 // The cells of a map's last lookup: the pair of rows (row, row + 1) around s and, in each, the
-// segment around x, as point indices into the map. Valid only for the map it names (a fresh
-// cursor, or one of another map, takes the general lookup once). One cursor per map.
+// segment around x, as point indices into the map and as pointers to them (for the fast path).
+// Valid only for the map it names (a fresh cursor, or one of another map, takes the general
+// lookup once). One cursor per map.
 struct RowMapCursor {
     const RowMap* map = nullptr;
+    const detail::RowSpan* span = nullptr;
+    const detail::RowSegment* lo = nullptr;
+    const detail::RowSegment* hi = nullptr;
     std::size_t row = 0;
     std::size_t col_lo = 0;  // in row `row`
     std::size_t col_hi = 0;  // in row `row + 1`
@@ -42,10 +60,10 @@ public:
         // no cursor). The spans (x1 - x0, z1 - z0, s1 - s0) were computed when the map was
         // built, as the expression would compute them.
         if (c.map == this) {
-            const RowSpan& r = span_[c.row];
+            const detail::RowSpan& r = *c.span;
             if (r.s0 < s && s < r.s1) {
-                const Segment& p = seg_[c.col_lo];
-                const Segment& q = seg_[c.col_hi];
+                const detail::RowSegment& p = *c.lo;
+                const detail::RowSegment& q = *c.hi;
                 if (p.lo < x && x < p.hi && q.lo < x && x < q.hi) {
                     const double a = p.z0 + (x - p.x0) / p.dx * p.dz;
                     const double b = q.z0 + (x - q.x0) / q.dx * q.dz;
@@ -71,17 +89,8 @@ public:
     bool empty() const { return row_s_.empty(); }
 
 private:
-    // From point i to the next in its row (the last point of a row starts no segment): where it
-    // applies, (lo, hi) = (x0, x1) but -inf for a row's first segment and +inf for its last.
-    struct Segment {
-        double lo, hi, x0, z0, dx, dz;
-    };
-    // Row r and the next: their speeds, and where their segments lie (the first point index, and
-    // the offset of the last segment from it, of each row).
-    struct RowSpan {
-        double s0, s1, ds;
-        std::size_t b0, b1, m0, m1;
-    };
+    using Segment = detail::RowSegment;
+    using RowSpan = detail::RowSpan;
     double searched(double s, double x) const;
 
     std::vector<double> row_s_;

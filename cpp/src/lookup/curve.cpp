@@ -26,6 +26,7 @@ Curve1D::Curve1D(std::vector<double> x, std::vector<double> y, const std::string
     for (std::size_t i = 0; i < y_.size(); ++i)
         if (!std::isfinite(y_[i])) throw InputError(field, "value is not finite, point " + std::to_string(i));
     for (std::size_t i = 0; i + 1 < x_.size(); ++i) seg_.push_back({x_[i], x_[i + 1], y_[i], x_[i + 1] - x_[i], y_[i + 1] - y_[i]});
+    segments_ = seg_.size();
 }
 
 double Curve1D::lookup(double x, std::size_t& cursor) const {

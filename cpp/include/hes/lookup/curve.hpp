@@ -22,7 +22,7 @@ public:
         // next), where the general lookup would find that segment and compute the same
         // expression; the spans (x1 - x0, y1 - y0) were computed when the curve was built.
         const std::size_t i = cursor;
-        if (i < seg_.size()) {
+        if (i < segments_) {
             const Segment& s = seg_[i];
             if (s.x0 < x && x < s.x1) return s.y0 + (x - s.x0) / s.dx * s.dy;
         }
@@ -36,7 +36,7 @@ public:
     // search and one interpolation weight for both, the same bits as two separate lookups.
     void pair_at(const Curve1D& other, double x, std::size_t& cursor, double& y, double& y_other) const {
         const std::size_t i = cursor;
-        if (i < seg_.size() && seg_[i].x0 < x && x < seg_[i].x1) {
+        if (i < segments_ && seg_[i].x0 < x && x < seg_[i].x1) {
             const Segment& s = seg_[i];
             const Segment& o = other.seg_[i];
             const double w = (x - s.x0) / s.dx;
@@ -64,6 +64,7 @@ private:
 
     std::vector<double> x_, y_;
     std::vector<Segment> seg_;
+    std::size_t segments_ = 0;  // seg_.size()
 };
 
 }  // namespace hes

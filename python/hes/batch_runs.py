@@ -10,9 +10,8 @@ vehicle file), so a sweep never re-parses the vehicle. The runs of a chunk are o
 core's simulate_many, which releases the GIL, so threads run in parallel.
 
 The runs are handled as columns, so the serial Python around the pool does not grow with a
-Python object per run: each distinct row (a row object given several times, equal rows of a
-DataFrame) is checked and resolved once and the runs' key columns are its values taken per
-run; a chunk comes back as blocks (run indices, the core's float64 summary array), and the
+Python object per run: each distinct row (a row object given several times) is checked and
+resolved once and the runs' key columns are its values taken per run; a chunk comes back as blocks (run indices, the core's float64 summary array), and the
 result frame is scattered from those arrays (only each run's warnings list is an object).
 
 A run that fails (a missing file, a vehicle the core rejects, a payload fraction outside [0, 1])
@@ -205,44 +204,18 @@ def _default_field(i, key):
     return f"runs[{i}].{key}" if key else f"runs[{i}]"
 
 
-def _frame_rows(frame: pd.DataFrame):
-    """A DataFrame's runs by column: (the distinct rows as dicts in order of first appearance,
-    each run's distinct row). A NaN cell of a float column is an empty cell (None), so equal rows
-    meet; a row with a cell that cannot be hashed (a dict vehicle) is its own row."""
-    labels = list(frame.columns)
-    n = len(frame)
-    columns = []
-    for j in range(len(labels)):
-        column = frame.iloc[:, j]
-        values = column.tolist()  # Python scalars, as to_dict("records") gives them
-        if column.dtype.kind == "f":
-            missing = np.isnan(column.to_numpy(dtype=np.float64))
-            if missing.any():
-                cells = np.array(values, dtype=object)
-                cells[missing] = None
-                values = cells.tolist()
-        columns.append(values)
-    cells = list(zip(*columns)) if labels else [()] * n
-    try:
-        seen: dict = {}
-        group = np.fromiter((seen.setdefault(t, len(seen)) for t in cells), dtype=np.intp, count=n)
-    except TypeError:  # an unhashable cell: no row is merged with another
-        group = np.arange(n, dtype=np.intp)
-    firsts = np.unique(group, return_index=True)[1] if n else np.empty(0, dtype=np.intp)
-    return [(int(i), dict(zip(labels, cells[i]))) for i in firsts], group
-
-
 def _normalise(runs: Any, base_dir=None, field_of=None, row_name=None):
     """The runs in columns: (the distinct rows, each `_parse_row`'s result; each run's distinct
     row as an index array; each run's run_id, an object array). Rows are distinct objects of a
-    list (a row object given several times, as in [run] * n, is checked once) or distinct rows
-    of a DataFrame, checked in order of first appearance, so the first bad run is the one named.
+    list (a row object given several times, as in [run] * n, is checked once) or the rows of a
+    DataFrame, checked in order of first appearance, so the first bad run is the one named.
     A run without run_id is labelled by its index; two runs with one label are refused, naming
     both (`row_name(j)`, default `field_of(j, "")`)."""
     field_of = field_of or _default_field
     from_frame = isinstance(runs, pd.DataFrame)
-    if from_frame:
-        distinct, group = _frame_rows(runs)
+    if from_frame:  # each row its own: to_dict's values are those a user sees in the row (pd.NA as NaN, ...)
+        distinct = list(enumerate(runs.to_dict("records")))
+        group = np.arange(len(distinct), dtype=np.intp)
     elif isinstance(runs, Mapping):
         _error("runs", "must be a list of runs or a DataFrame, got a single mapping (use [run] or hes.sweep)")
     elif isinstance(runs, (str, bytes)) or not isinstance(runs, Iterable):

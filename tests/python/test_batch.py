@@ -499,6 +499,11 @@ def test_batch_refuses_what_hes_simulate_refuses(tmp_path):
     frame = hes.batch(pd.DataFrame({"payload_fraction": [0.5, float("nan")]}), workers=1)
     assert list(frame["status"]) == ["ok", "ok"]
     assert frame["co2_g_per_km"][1] == hes.simulate(record_steps=False).summary["co2_g_per_km"]
+    # pandas' own missing values in nullable columns are empty cells too.
+    frame = hes.batch(pd.DataFrame({"run_id": pd.array(["a", None], dtype="string"),
+                                    "passengers": pd.array([3, None], dtype="Int64")}), workers=1)
+    assert list(frame["run_id"]) == ["a", "1"] and list(frame["status"]) == ["ok", "ok"]
+    assert frame["passengers"][0] == 3 and pd.isna(frame["passengers"][1])
 
 
 def test_a_run_id_labels_one_row():

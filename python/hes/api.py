@@ -7,6 +7,7 @@ import json
 import numbers
 import os
 import stat
+import threading
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -123,9 +124,7 @@ def load_vehicle(vehicle: Any = None) -> tuple[_core.Vehicle, tuple[str, str, st
         # A snapshot once the dict came twice with one content (a dict edited before every call
         # would pay for one each time and never use it). None: a type the comparison does not take.
         snapshot = _core.vehicle_dict_snapshot(vehicle) if known is not None and known[2] == digest else None
-        if len(_DICT_SNAPSHOTS) >= 16 and id(vehicle) not in _DICT_SNAPSHOTS:
-            _DICT_SNAPSHOTS.pop(next(iter(_DICT_SNAPSHOTS)))
-        _DICT_SNAPSHOTS[id(vehicle)] = (snapshot, loaded, digest)
+        _bounded_put(_DICT_SNAPSHOTS, id(vehicle), (snapshot, loaded, digest), 16)
         return loaded, ("vehicle", "python:dict", digest)
     is_path = isinstance(vehicle, (str, os.PathLike)) and not is_json_text(vehicle)
     if is_path:
@@ -176,9 +175,20 @@ def _remember_digest(path, before, digest: str) -> None:
         return
     if max(before[3], before[4]) > time.time_ns() - _SETTLED_NS:
         return
-    if len(_FILE_DIGESTS) >= 256:
-        _FILE_DIGESTS.pop(next(iter(_FILE_DIGESTS)))
-    _FILE_DIGESTS[os.fsencode(os.fspath(path))] = (before, digest)
+    _bounded_put(_FILE_DIGESTS, os.fsencode(os.fspath(path)), (before, digest), 256)
+
+
+_CACHE_LOCK = threading.Lock()
+
+
+def _bounded_put(cache: dict, key, value, limit: int) -> None:
+    """cache[key] = value, the oldest entry dropped first at `limit`. Under a lock: hes.simulate is
+    called from many threads at once, and between two threads' "oldest" lookup and pop the
+    dictionary may change (a KeyError, or "dictionary changed size during iteration")."""
+    with _CACHE_LOCK:
+        if key not in cache and len(cache) >= limit:
+            cache.pop(next(iter(cache)), None)
+        cache[key] = value
 
 
 def _remembered(key: tuple[str, str], load):
@@ -189,9 +199,7 @@ def _remembered(key: tuple[str, str], load):
     found = _LOADED_VEHICLES.get(key)
     if found is None:
         found = load()
-        if len(_LOADED_VEHICLES) >= 64:
-            _LOADED_VEHICLES.pop(next(iter(_LOADED_VEHICLES)))
-        _LOADED_VEHICLES[key] = found
+        _bounded_put(_LOADED_VEHICLES, key, found, 64)
     return found
 
 

@@ -609,6 +609,9 @@ def _chunks(items: Sequence, size: int):
         yield items[start:start + size]
 
 
+MAX_WORKERS_PER_CORE = 4  # local workers (threads, processes, LocalCluster workers) per usable core
+
+
 def _default_workers() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -753,7 +756,14 @@ def batch(runs: Any, *, workers: int | None = None, backend: str = "threads", sc
         _error("workers", f"must be a whole number >= 1, got {workers!r}")
     if not isinstance(strict, bool):
         _error("strict", f"must be True or False, got {strict!r}")
-    workers = _default_workers() if workers is None else workers
+    cores = _default_workers()
+    if workers is not None and workers > MAX_WORKERS_PER_CORE * cores and not (backend == "dask" and scheduler is not None):
+        # Each local worker is a thread, a process or a Dask worker process of this machine:
+        # 100000 of them exhausted it before one run began. The runs are CPU-bound, so workers
+        # beyond the cores add only overhead; a remote scheduler's cluster is not limited here.
+        _error("workers", f"{workers} local workers on {cores} usable core{'s' if cores > 1 else ''}: at most "
+                          f"{MAX_WORKERS_PER_CORE * cores} ({MAX_WORKERS_PER_CORE} per core)")
+    workers = cores if workers is None else workers
     parsed, group, run_ids = _normalise(runs, base_dir)
     store = None
     if out is not None:

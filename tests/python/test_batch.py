@@ -557,3 +557,38 @@ def test_run_key_is_the_digest_of_the_specs_canonical_json():
              (-0.0, 0, "paper", (("final_drive_ratio", float("inf")),)), (1 / 3, None, "", (("cda_m2", 5e-324),))]
     for pf, pax, model, overrides in cases:
         assert batch_runs._run_key(vsha, csha, pf, pax, model, overrides) == reference(vsha, csha, pf, pax, model, overrides)
+
+
+def test_more_local_workers_than_four_per_core_are_refused_before_any_run(tmp_path, hes_command):
+    # 100000 workers once meant as many threads or processes (a LocalCluster of 100000 workers).
+    from hes import batch_runs
+
+    cores = batch_runs._default_workers()
+    too_many = batch_runs.MAX_WORKERS_PER_CORE * cores + 1
+    for backend in ("threads", "processes", "dask"):
+        with pytest.raises(hes.InputError) as e:
+            hes.batch([{}], workers=too_many, backend=backend)
+        assert e.value.field == "workers" and f"at most {too_many - 1}" in e.value.reason
+    assert len(hes.batch([{}], workers=too_many - 1)) == 1
+    runs = tmp_path / "runs.csv"
+    runs.write_text("run_id\na\n")
+    done = subprocess.run([hes_command, "batch", runs, "--out", tmp_path / "o", "--workers", str(10**5)],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "local workers" in done.stderr, done.stderr
+
+
+def test_the_bounded_caches_drop_the_oldest_and_stay_bounded_under_threads():
+    from concurrent.futures import ThreadPoolExecutor
+
+    from hes import api
+
+    cache = {}
+    for k in range(5):
+        api._bounded_put(cache, k, k, 3)
+    assert list(cache) == [2, 3, 4]
+    api._bounded_put(cache, 3, "again", 3)  # a key already there is replaced, nothing dropped
+    assert cache == {2: 2, 3: "again", 4: 4}
+    shared = {}
+    with ThreadPoolExecutor(8) as pool:
+        list(pool.map(lambda t: [api._bounded_put(shared, (t, i), i, 16) for i in range(20000)], range(8)))
+    assert len(shared) == 16

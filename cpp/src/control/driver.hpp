@@ -119,39 +119,55 @@ inline double full_load_margin(const OperatingPoint& q) {
 // 40-step bisection it replaces went to 2e-11 m/s of the speed in 41 solves; this takes about four.
 // `a_guess`: an acceleration the answer is likely near (the previous full-load step's in the same
 // gear, on a climb), where the search starts instead of just below v1; NaN for none.
-inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op,
-                                 bool op_at_v1 = false, double a_guess = std::numeric_limits<double>::quiet_NaN()) {
+// What a full-load ride's search ended on: the wished end speed was deliverable as it is, a lower
+// one was found, or not even the lowest end speed is.
+enum class FullLoadRide { AtWish, Reduced, Undeliverable };
+
+// The search of both drivers' reduce_speed_in_gear: the highest end speed in [lo, v1] at which the
+// point solve(x, q) ends up within full load. `op_at_v1`: op already holds the (infeasible) point
+// at v1, else it is solved first (and kept when feasible). `first_point`: where the search starts
+// (NaN: just below v1). v1 and op get the answer unless Undeliverable.
+template <class Solve>
+FullLoadRide highest_deliverable_speed(Solve&& solve, double lo, double& v1, OperatingPoint& op, bool op_at_v1,
+                                       double first_point) {
     OperatingPoint q, at_lo;
     if (!op_at_v1) {
-        pt.solve_into(q, in.v0, v1, in.dt, *in.grade, gear);
+        solve(v1, q);
         if (q.feasible) {
             op = q;
-            return true;
+            return FullLoadRide::AtWish;
         }
     }
     const double f_hi = full_load_margin(op_at_v1 ? op : q);
     BoundarySearch s;
     s.margin_tol = 1e-4;
-    if (a_guess == a_guess) s.first_point = in.v0 + a_guess * in.dt;
+    s.first_point = first_point;
     // The point at rest at the step's end (the most feasible: least torque, least speed) is solved
     // only where the search needs it or finds nothing feasible above it.
     bool found = false;
     const double v = find_boundary(
         [&](double x) {
-            pt.solve_into(q, in.v0, x, in.dt, *in.grade, gear);
+            solve(x, q);
             const double f = full_load_margin(q);
             if (f < 0) at_lo = q, found = true;
             return f;
         },
-        0.0, std::numeric_limits<double>::quiet_NaN(), v1, f_hi, s);
+        lo, std::numeric_limits<double>::quiet_NaN(), v1, f_hi, s);
     if (!found) {
-        pt.solve_into(q, in.v0, 0.0, in.dt, *in.grade, gear);
-        if (!q.feasible) return false;
-        v1 = 0, op = q;
-        return true;
+        solve(lo, q);
+        if (!q.feasible) return FullLoadRide::Undeliverable;
+        v1 = lo, op = q;
+        return FullLoadRide::Reduced;
     }
     v1 = v, op = at_lo;
-    return true;
+    return FullLoadRide::Reduced;
+}
+
+inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op,
+                                 bool op_at_v1 = false, double a_guess = std::numeric_limits<double>::quiet_NaN()) {
+    const auto solve = [&](double x, OperatingPoint& q) { pt.solve_into(q, in.v0, x, in.dt, *in.grade, gear); };
+    const double first_point = a_guess == a_guess ? in.v0 + a_guess * in.dt : std::numeric_limits<double>::quiet_NaN();
+    return highest_deliverable_speed(solve, 0.0, v1, op, op_at_v1, first_point) != FullLoadRide::Undeliverable;
 }
 
 // Follows the cycle's speed trace; when no gear can deliver the step: the carrying gear, then the

@@ -293,44 +293,19 @@ public:
     // holds the (infeasible) point at v1 in `gear` over this step's distance, else it is solved.
     // One bracketed search (boundary.hpp) over [0, v1] from rest (or a crawl when starting from
     // rest), started at the previous full-load step's acceleration in the same gear; it ends on a
-    // feasible point within 1e-4 N m of full load or 1e-9 m/s of the limit (see driver.hpp's
-    // reduce_speed_in_gear).
+    // feasible point within 1e-4 N m of full load or 1e-9 m/s of the limit (the search both drivers
+    // share: driver.hpp's highest_deliverable_speed).
     bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op, bool op_at_v1 = false) {
-        const double v0 = in.v0, lo = v0 > 0 ? 0.0 : 0.05;
-        OperatingPoint q, at_lo;
-        if (!op_at_v1) {
-            solve_over_step(pt, in, v1, gear, q);
-            if (q.feasible) {
-                op = q;
-                return true;
-            }
-        }
-        const double f_hi = full_load_margin(op_at_v1 ? op : q);
-        BoundarySearch search;
-        search.margin_tol = 1e-4;
-        if (ride_gear_ == gear && ride_k_ + 1 == in.k)
-            search.first_point = std::sqrt(std::max(0.0, v0 * v0 + 2 * ride_a_ * ds_));
-        bool found = false;
-        const double v = find_boundary(
-            [&](double x) {
-                solve_over_step(pt, in, x, gear, q);
-                const double f = full_load_margin(q);
-                if (f < 0) at_lo = q, found = true;
-                return f;
-            },
-            lo, std::numeric_limits<double>::quiet_NaN(), v1, f_hi, search);
-        if (!found) {
-            solve_over_step(pt, in, lo, gear, q);
-            if (!q.feasible) {
-                pt.set_step_dt(2 * ds_ / std::max(v0 + v1, 1e-6));
-                return false;
-            }
-            at_lo = q;
-        }
-        v1 = found ? v : lo, op = at_lo;
-        ride_gear_ = gear, ride_k_ = in.k, ride_a_ = (v1 * v1 - v0 * v0) / (2 * ds_);
+        const double v0 = in.v0;
+        const auto solve = [&](double x, OperatingPoint& q) { solve_over_step(pt, in, x, gear, q); };
+        const double first_point = ride_gear_ == gear && ride_k_ + 1 == in.k
+                                       ? std::sqrt(std::max(0.0, v0 * v0 + 2 * ride_a_ * ds_))
+                                       : std::numeric_limits<double>::quiet_NaN();
+        const FullLoadRide ride = highest_deliverable_speed(solve, v0 > 0 ? 0.0 : 0.05, v1, op, op_at_v1, first_point);
+        if (ride == FullLoadRide::AtWish) return true;
+        if (ride == FullLoadRide::Reduced) ride_gear_ = gear, ride_k_ = in.k, ride_a_ = (v1 * v1 - v0 * v0) / (2 * ds_);
         pt.set_step_dt(2 * ds_ / std::max(v0 + v1, 1e-6));
-        return true;
+        return ride == FullLoadRide::Reduced;
     }
 
     std::size_t row() const { return row_; }

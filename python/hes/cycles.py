@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from . import _core
+from .api import _read  # the one reader of input files: size-limited, FIFO-safe, the C++ wording
 
 DEFAULT_ALTITUDE_SMOOTHING_M = 300.0
 PHASES = ("urban", "rural", "motorway")
@@ -64,16 +65,8 @@ def _column(cell: str, source: str) -> str:
     return cell
 
 
-def _read_file(path: os.PathLike | str, source: str) -> bytes:
-    # The one reader of input files (hes.api): size-limited, a FIFO does not hang it, and its
-    # messages are the C++ reader's.
-    from .api import _read
-
-    return _read(path, source)
-
-
 def _read_table(path: os.PathLike | str, source: str) -> pd.DataFrame:
-    return _table_of(_read_file(path, source), source)
+    return _table_of(_read(path, source), source)
 
 
 def _table_of(raw: bytes, source: str) -> pd.DataFrame:
@@ -103,7 +96,7 @@ def _table_of(raw: bytes, source: str) -> pd.DataFrame:
 def read_cycle(path: os.PathLike | str, source: str = "cycle") -> pd.DataFrame:
     """A cycle CSV as a DataFrame (columns time_s, speed_kmh, [grade_percent|altitude_m],
     [phase], [gear]), validated first by the core's own reader so errors are the same."""
-    raw = _read_file(path, source)
+    raw = _read(path, source)
     _core.parse_cycle_csv(raw.decode("utf-8", errors="replace"), source)
     return _table_of(raw, source)
 

@@ -24,6 +24,7 @@ from importlib import resources
 import pandas as pd
 
 from . import _core
+from .api import _read  # size-limited, FIFO-safe, worded as the other readers
 from .weighting import STANDARD_PAYLOAD_FRACTION, WeightingError, factor_set_for, weighted
 
 DAYS_PER_YEAR = 365  # eq. 21 as the paper applies it (VKT per day x 365)
@@ -52,8 +53,6 @@ def _read_table(source, role: str, columns: tuple[str, ...], numeric: tuple[str,
         label = f"package data {name}"
     else:
         label = os.fspath(source)
-        from .api import _read  # size-limited, FIFO-safe, worded as the other readers
-
         try:
             text = _read(source, role).decode("utf-8")
         except UnicodeDecodeError:

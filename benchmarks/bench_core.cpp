@@ -99,7 +99,7 @@ int distance_run(int argc, char** argv) {
     return 0;
 }
 
-int main(int argc, char** argv) {
+int bench(int argc, char** argv) {
     if (argc > 3 && std::strcmp(argv[1], "--distance") == 0) return distance_run(argc, argv);
     const hes::Vehicle v = hes::load_vehicle_json(hes::default_vehicle_json());
     const hes::Cycle c = hes::parse_cycle_csv(hes::default_cycle_csv());
@@ -138,6 +138,7 @@ int main(int argc, char** argv) {
     }
     const int repeats = argc > 1 ? std::atoi(argv[1]) : 500;
     const int batch = argc > 2 ? std::atoi(argv[2]) : 10000;
+    if (repeats < 1 || batch < 0) throw hes::InputError("arguments", "hes_bench [repeats >= 1] [batch_runs >= 0]");
     const double with_steps = median_s(repeats, [&] { checksum += hes::simulate(*prepared, c, true).total.co2_g; });
     const double without_steps = median_s(repeats, [&] { checksum += hes::simulate(*prepared, c, false).total.co2_g; });
     hes::Options o;
@@ -146,10 +147,19 @@ int main(int argc, char** argv) {
         const std::vector<const hes::Cycle*> cycles(static_cast<std::size_t>(batch), &c);
         return median_s(2, [&] { checksum += hes::simulate_many(*prepared, cycles, {}, threads, false).back().total.co2_g; });
     };
-    const double batch1 = wall(1), batch2 = wall(2);
+    const double batch1 = batch > 0 ? wall(1) : 0.0, batch2 = batch > 0 ? wall(2) : 0.0;  // 0 runs: no batch figures
     std::printf("{\"steps\": %zu, \"repeats\": %d, \"median_s_with_steps\": %.9g, \"median_s_summary_only\": %.9g, "
                 "\"median_s_unprepared_with_steps\": %.9g, \"batch_runs\": %d, \"batch_wall_s_1_thread\": %.9g, "
                 "\"batch_wall_s_2_threads\": %.9g, \"checksum\": %.6g}\n",
                 c.steps(), repeats, with_steps, without_steps, unprepared, batch, batch1, batch2, checksum);
     return 0;
+}
+
+int main(int argc, char** argv) {
+    try {
+        return bench(argc, argv);
+    } catch (const std::exception& e) {  // bad arguments or input files: one line, no abort
+        std::fprintf(stderr, "hes_bench: %s\n", e.what());
+        return 2;
+    }
 }

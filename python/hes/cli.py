@@ -12,6 +12,10 @@ from . import _core
 
 class _OneLineParser(argparse.ArgumentParser):
     def error(self, message):  # one line and exit 2, like every other input error
+        # argparse takes a value such as -1:1:1 (not a plain negative number) for an option and reports it missing.
+        m = re.fullmatch(r"argument (--[\w-]+)(?:/[^:]*)?: expected one argument", message)
+        if m:
+            message += f" (a value that starts with '-' is written {m.group(1)}=VALUE)"
         sys.stderr.write(f"hes: error: {message}\n")
         sys.exit(2)
 

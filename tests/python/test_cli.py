@@ -106,3 +106,15 @@ def test_old_whtc_weights_name_still_works_with_a_warning(tmp_path, hes_command,
         assert (new / "summary.json").read_bytes() == (old / "summary.json").read_bytes()
     help_text = " ".join(run(hes_command, "run", "--help").stdout.split())
     assert "--whtc-weights-outside-phases" in help_text and "NOT the Table 2" in help_text
+
+
+def test_an_option_value_starting_with_a_dash_gets_the_equals_form_named(hes_command):
+    # argparse reads -1:1:1 as an option, not as the value of --factors; the line says how to write it.
+    r = run(hes_command, "certify", "--factors", "-1:1:1")
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [
+        "hes: error: argument --factors: expected one argument (a value that starts with '-' is written --factors=VALUE)"
+    ]
+    # Written that way it reaches the factor check, which refuses a negative weight.
+    r = run(hes_command, "certify", "--factors=-1:1:1")
+    assert r.returncode == 2 and "factors: weights must be finite, >= 0" in r.stderr

@@ -417,50 +417,92 @@ double best_steady_speed(double grade, const std::vector<double>& ratios) {
 
 }  // namespace
 
-// The HES rules with VECTO's driver (distance steps) on a long climb near full load: 2 km flat,
-// then 8 km at 5 %, wished at 80 km/h, with the falling-full-load truck and a 6- or 12-speed box.
-// Before the fix the 6-speed hunted 4-5-4 every 15-30 s between 46.6 and 56.8 km/h (36 shifts):
-// in 4th above rated speed, the driver's fallback ranked 5th by the end speed of one step, which
-// the engine's run-down to 5th's speed lifts by about 58 kW for that step only; 5th could not
-// hold the climb and rode full load down to its downshift speed. Asserted: over the last 3 km one
-// gear, at a steady speed; no stall; at most one shift per gear on the climb; the gear's own best
-// steady speed (by hand from road load and engine power, within 1 %), and for the 6-speed the best
-// steady speed any gear allows (within 1 %). The 12-speed settles in 11th (53.9 km/h) where 10th
-// would hold 60.6 km/h: a downshift for the sustained gain (the one step it costs is the engine's
-// run-up) is not made, because the HES rules' retry takes the higher gear straight back on the
-// engine's run-down (docs/vecto.md, "Known open"). A flat full-load sprint to 90 km/h shifts up
-// the box without a shift back (no hunt on full-load accelerations).
-TEST(FullLoadFallback, HesRulesOnVectoDriverClimbWithoutHunting) {
-    const std::string climb = "<s>,<v>,<grad>,<stop>\n0,80,0,0\n2000,80,5,0\n10000,80,5,0\n";
-    const std::string sprint = "<s>,<v>,<grad>,<stop>\n0,0,0,2\n1,90,0,0\n3000,90,0,0\n";
+// A long 5 % climb near full load ends in the gear with the best steady speed any gear allows,
+// for both strategies and both drivers: the falling-full-load truck with a 6- or 12-speed box,
+// wished at 80 km/h, 2 km (or 90 s) flat, then 12 km (or 900 s) at 5 %; the time-based trace
+// follower (0.5 s steps) and VECTO's driver (distance steps). Asserted, by hand: the speed at the
+// climb's end within 1 % of the highest speed at which some gear holds 5 % at full load
+// (best_steady_speed, from the road load and the full-load curve through the driveline); over the
+// last 300 s one gear, at a steady speed (0.5 km/h); no stall; on the climb no shift back (every
+// shift a downshift: no hunt) and so at most one shift per gear. Before the fix the HES rules on
+// VECTO's driver hunted 4-5-4 on the 6-speed (36 shifts: in 4th above rated speed the fallback
+// ranked 5th by one step's end speed, which the engine's run-down to 5th's speed lifts by about
+// 58 kW for that step only), and later settled the 12-speed in 11th at 54.0 km/h where 10th holds
+// 60.6 km/h (a lower gear judged by one step loses by the downshift's engine run-up, about 40 kW,
+// every time; and the HES rules' retry took the higher gear back on the run-down).
+TEST(FullLoadFallback, ClimbEndsInTheGearWithTheBestSteadySpeed) {
+    const std::string climb = "<s>,<v>,<grad>,<stop>\n0,80,0,0\n2000,80,5,0\n14000,80,5,0\n";
+    hes::CycleColumns c;
+    for (double t = 0; t <= 990 + 1e-9; t += 0.5) {
+        c.time_s.push_back(t);
+        c.speed_kmh.push_back(80.0);
+        c.grade_percent.push_back(t >= 90 ? 5.0 : 0.0);
+    }
+    const hes::Cycle timed = hes::build_cycle(c);
     for (int gears : {6, 12}) {
         const std::vector<double>& ratios = gears == 6 ? kRatios6 : kRatios12;
+        const double best = best_steady_speed(0.05, ratios);
         const hes::Vehicle v = hes::load_vehicle_json(falling_full_load_manual_truck(gears).dump());
-        const hes::Result r = run_distance(v, "hes", climb);
-        const auto& s = r.steps;
-        const Eigen::Index n = s.rows();
-        ASSERT_NEAR(s(n - 1, hes::kDistance), 10000.0, 1e-6);
-        const int last_gear = static_cast<int>(s(n - 1, hes::kGear));
-        int climb_shifts = 0;
-        double v_min = 1e9, v_max = 0;
-        for (Eigen::Index k = 1; k < n; ++k) {
-            if (s(k - 1, hes::kDistance) >= 2000) ASSERT_GT(s(k, hes::kSpeed), 20.0) << gears << " gears: stalled at step " << k;
-            if (s(k, hes::kDistance) > 2000 && s(k, hes::kGear) != s(k - 1, hes::kGear)) ++climb_shifts;
-            if (s(k - 1, hes::kDistance) >= 7000) {
-                EXPECT_EQ(s(k, hes::kGear), last_gear) << gears << " gears at " << s(k, hes::kDistance) << " m";
-                v_min = std::min(v_min, s(k, hes::kSpeed)), v_max = std::max(v_max, s(k, hes::kSpeed));
+        for (const char* strategy : {"hes", "vecto"}) {
+            for (bool by_distance : {false, true}) {
+                const std::string what = std::to_string(gears) + " gears, " + strategy + (by_distance ? ", VECTO's driver" : ", trace follower");
+                const hes::Result r = by_distance ? run_distance(v, strategy, climb) : hes::simulate(*hes::prepare(v, vecto_shift_options(strategy)), timed, true);
+                const auto& s = r.steps;
+                const Eigen::Index n = s.rows();
+                const double t_end = s(n - 1, hes::kTime);
+                if (by_distance) ASSERT_NEAR(s(n - 1, hes::kDistance), 14000.0, 1e-6) << what;
+                else ASSERT_NEAR(t_end, 990.0, 1e-9) << what;
+                const int last_gear = static_cast<int>(s(n - 1, hes::kGear));
+                ASSERT_GT(last_gear, 0) << what;
+                int climb_shifts = 0, previous = 0;
+                double v_min = 1e9, v_max = 0;
+                for (Eigen::Index k = 0; k < n; ++k) {
+                    const double t0 = s(k, hes::kTime) - s(k, hes::kStepDuration);
+                    const bool on_climb = by_distance ? s(k, hes::kDistance) > 2000 : t0 >= 90;
+                    if (on_climb) ASSERT_GT(s(k, hes::kSpeed), 20.0) << what << ": stalled at " << t0 << " s";
+                    const int g = static_cast<int>(s(k, hes::kGear));
+                    if (g != 0) {  // a manual box's interruption (neutral) is part of its shift
+                        if (on_climb && previous != 0 && g != previous) {
+                            ++climb_shifts;
+                            EXPECT_LT(g, previous) << what << ": shifted back " << previous << "-" << g << " at " << t0 << " s";
+                        }
+                        previous = g;
+                    }
+                    if (t0 >= t_end - 300) {
+                        EXPECT_EQ(g, last_gear) << what << " at " << t0 << " s";
+                        v_min = std::min(v_min, s(k, hes::kSpeed)), v_max = std::max(v_max, s(k, hes::kSpeed));
+                    }
+                }
+                EXPECT_LE(climb_shifts, gears - 1) << what;
+                EXPECT_LT(v_max - v_min, 0.5) << what;
+                const double settled = s(n - 1, hes::kSpeed) / 3.6;
+                EXPECT_LE(settled, best * 1.001) << what;
+                const double own = best_steady_speed(0.05, {ratios[static_cast<std::size_t>(last_gear - 1)]});
+                EXPECT_NEAR(settled, own, 0.01 * own) << what << ", settled in gear " << last_gear;
+                if (std::string(strategy) == "hes") {
+                    EXPECT_NEAR(settled, best, 0.01 * best) << what << ", settled in gear " << last_gear;
+                } else {
+                    // VECTO's strategy shifts down only below its down line (notes 5.3, no
+                    // full-load rule): where the settled point lies above it, the gear is VECTO's.
+                    // On the 6-speed that is the best gear; the 12-speed stays in 11th (54.0 km/h;
+                    // 10th would hold 60.6 km/h) as VECTO 3.0.1 would.
+                    const auto p = hes::prepare(v, vecto_shift_options(strategy));
+                    const double w = s(n - 1, hes::kEngineSpeed) * kRpm;
+                    EXPECT_FALSE(p->shift_polygons[static_cast<std::size_t>(last_gear - 1)].below_down(w, s(n - 1, hes::kEngineTorque) - 2000.0 / w)) << what;
+                    if (gears == 6) EXPECT_NEAR(settled, best, 0.01 * best) << what;
+                }
+                EXPECT_NEAR(r.total.ledger_residual_kwh(), 0.0, 1e-9) << what;
             }
         }
-        EXPECT_LE(climb_shifts, gears - 1) << gears << " gears";
-        EXPECT_LT(v_max - v_min, 0.5) << gears << " gears";
-        const double settled = s(n - 1, hes::kSpeed) / 3.6;
-        const double own = best_steady_speed(0.05, {ratios[static_cast<std::size_t>(last_gear - 1)]});
-        EXPECT_NEAR(settled, own, 0.01 * own) << gears << " gears, gear " << last_gear;
-        const double best = best_steady_speed(0.05, ratios);
-        EXPECT_LE(settled, best * 1.001) << gears << " gears";
-        if (gears == 6) EXPECT_NEAR(settled, best, 0.01 * best);
-        EXPECT_NEAR(r.total.ledger_residual_kwh(), 0.0, 1e-9);
+    }
+}
 
+// With VECTO's driver, a flat full-load sprint to 90 km/h shifts up the box without a shift back
+// (no hunt on full-load accelerations), HES rules.
+TEST(FullLoadFallback, HesRulesOnVectoDriverSprintShiftsUpWithoutHunting) {
+    const std::string sprint = "<s>,<v>,<grad>,<stop>\n0,0,0,2\n1,90,0,0\n3000,90,0,0\n";
+    for (int gears : {6, 12}) {
+        const hes::Vehicle v = hes::load_vehicle_json(falling_full_load_manual_truck(gears).dump());
         const hes::Result rs = run_distance(v, "hes", sprint);
         int previous = 0, shifts = 0;
         for (Eigen::Index k = 0; k < rs.steps.rows(); ++k) {

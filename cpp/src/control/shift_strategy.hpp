@@ -70,6 +70,12 @@ public:
     }
 
     // feasible_gear() when `out` already holds the infeasible point of `preferred` at this step.
+    // A higher gear is taken only where it also carries the step with the engine's inertia left
+    // out: shifting up, the engine runs down to the higher gear's speed and hands its kinetic
+    // energy to the wheels for this one step, so the higher gear can deliver a wish here that its
+    // torque cannot sustain. Taken on that relief, it rides full load down at the next step and
+    // the driver's fallback shifts back (a hunt: 5-4-5 every step on the 12 t's Long Haul at
+    // 854 s). A lower gear is judged as it will be driven, its engine run-up included.
     int other_feasible_gear(Powertrain& s, double v0, double v1, double dt, const Slope& grade, int preferred, OperatingPoint& out) {
         for (int h = preferred - 1; h >= 1; --h) {
             s.solve_into(out, v0, v1, dt, grade, h);
@@ -77,7 +83,7 @@ public:
         }
         for (int h = preferred + 1; h <= gears(); ++h) {
             s.solve_into(out, v0, v1, dt, grade, h);
-            if (out.feasible) return h;
+            if (out.feasible && carries_without_inertia(s, out, v0, v1, dt, grade, h)) return h;
         }
         return 0;
     }
@@ -166,12 +172,32 @@ private:
         return g;
     }
 
+    // The upshift into g: engaged, within full load with the torque reserve, above g's downshift
+    // threshold, and carrying the step with the engine's inertia left out (as the retry, above):
+    // judged on the run-down's one-step relief alone, 6th on the 12 t at 85 km/h on 4.77 % took
+    // 57 % of full load where it needs 107 % from the next step on, and the fallback shifted back
+    // to 5th every 2.5 s (12 t Long Haul empty, 749-800 s).
     bool upshift_ok(Powertrain& s, double v0, double v1, double dt, const Slope& grade, int g, double reserve) {
         s.solve_into(candidate_, v0, v1, dt, grade, g);
         const OperatingPoint& q = candidate_;
         if (q.clutch != kClutchEngaged || !q.feasible) return false;
         if (q.gearbox_input_speed / v_.engine.rated_speed < gb_.shift[g - 1].downshift_threshold) return false;
-        return q.engine_torque <= 0 || q.engine_torque / q.full_load + reserve < 1.0;
+        if (!(q.engine_torque <= 0 || q.engine_torque / q.full_load + reserve < 1.0)) return false;
+        return carries_without_inertia(s, q, v0, v1, dt, grade, g);
+    }
+
+    // Whether gear g carries the step with the engine's own inertia left out (the point solved
+    // without the inertia torque within full load and speed range, the clutch not open): what the
+    // gear's torque sustains. An upshift's point has the engine running down to the new gear's
+    // speed, which hands its kinetic energy to the wheels for that one step only. `q`: g's
+    // feasible point at this step with the inertia. Engine speed, clutch and full load do not
+    // depend on the inertia; q's torque less its inertia torque is the torque without it (where q
+    // motors on the drag curve, a bound above it), so only a point near full load is solved again.
+    bool carries_without_inertia(Powertrain& s, const OperatingPoint& q, double v0, double v1, double dt, const Slope& grade, int g) {
+        if (q.clutch == kClutchOpen) return false;
+        if (q.engine_speed > 0 && q.engine_torque - q.p[kEngineInertia] / q.engine_speed <= q.full_load * (1 - 1e-9)) return true;
+        s.solve_into(scratch_, v0, v1, dt, grade, g, /*engine_inertia=*/false);
+        return scratch_.clutch != kClutchOpen && scratch_.feasible;
     }
 
     struct LaunchKey {
@@ -184,7 +210,7 @@ private:
     int gear_ = 0;  // 0: no gear engaged (at rest)
     double last_shift_s_ = 0;
     OperatingPoint candidate_;  // the last gear decide() solved at this step's speeds
-    OperatingPoint scratch_;    // the reference launch's points
+    OperatingPoint scratch_;    // the reference launch's points; the points without engine inertia
     bool launch_cached_ = false;
     LaunchKey launch_key_{};
     int launch_gear_ = 1;

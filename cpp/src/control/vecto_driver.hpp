@@ -221,7 +221,29 @@ public:
                 const double w = best.engine_speed * pt.prepared().gears[h - 1].ratio / pt.prepared().gears[best.gear - 1].ratio;
                 return w <= eng.max_speed && eng.full_load_torque(w, cursor) * w > best.full_load * best.engine_speed;
             };
-            if (best_v < 0 || best.engine_speed < rated) {
+            if (best_v >= 0 && best.engine_speed < rated && v0 > 0 && !holds(pt, in, preferred_gear, v0)) {
+                // Below rated speed in a gear that cannot even hold the present speed at full load
+                // (a climb it slows on): a lower gear is judged by what it sustains, its reach
+                // with the engine's inertia left out, and taken while that grows; then the ride in
+                // it this step, the run-up included. Judged by the one step, the lower gear loses
+                // by the downshift's engine run-up (about a quarter of its power for that step)
+                // every time, and the vehicle stays in the higher gear at its lower steady speed
+                // (the 12-speed test box climbing 5 % in 11th at 54 km/h where 10th holds 60.6).
+                // Where the gear still gains speed at full load (an acceleration) it is kept: the
+                // shift rules put it there. The HES rules do not take the higher gear back on the
+                // engine's run-down (HesShiftRules: the retry's and the upshift's checks).
+                int g_best = preferred_gear;
+                double r_best = sustained_reach(pt, in, preferred_gear, wished);
+                for (int h = g - 1; h >= 1 && more_power(h); --h) {
+                    const double r = sustained_reach(pt, in, h, wished);
+                    if (!(r > r_best)) break;
+                    g_best = h, r_best = r;
+                }
+                if (g_best != preferred_gear) {
+                    const double v = full_load_speed(pt, in, g_best, wished, q);
+                    if (v >= 0) best_v = v, best = q;
+                }
+            } else if (best_v < 0 || best.engine_speed < rated) {
                 for (int h = g - 1; h >= 1 && more_power(h); --h) {
                     const double v = full_load_speed(pt, in, h, wished, q);
                     if (v <= best_v && best_v >= 0) break;
@@ -231,7 +253,14 @@ public:
             }
             if (best_v >= 0 && best.gear == preferred_gear && best.engine_speed > rated) {
                 for (int h = g + 1; h <= pt.gears(); ++h) {
-                    const double v = full_load_speed(pt, in, h, wished, q);
+                    double v = full_load_speed(pt, in, h, wished, q);
+                    if (v < 0) {
+                        // -1 also where h delivers the wish this step (the HES rules' retry and
+                        // upshift leave that to this fallback where h delivers it only on the
+                        // engine's run-down): then the wish, if h holds it.
+                        solve_over_step(pt, in, wished, h, q);
+                        if (q.feasible && q.clutch != kClutchOpen) v = wished;
+                    }
                     if (v <= best_v) break;
                     // A higher gear reaches more this one step partly on the power its engine
                     // gives back running down to the new gear's speed, which lasts that step only.
@@ -323,10 +352,11 @@ private:
     }
 
     // The point in `gear` that ends this step's fixed distance at v_end (dt = 2 ds / (v0 + v_end)).
-    void solve_over_step(Powertrain& pt, const StepInput& in, double v_end, int gear, OperatingPoint& op) const {
+    void solve_over_step(Powertrain& pt, const StepInput& in, double v_end, int gear, OperatingPoint& op,
+                         bool engine_inertia = true) const {
         const double dt = 2 * ds_ / std::max(in.v0 + v_end, 1e-6);
         pt.set_step_dt(dt);
-        pt.solve_into(op, in.v0, v_end, dt, *in.grade, gear);
+        pt.solve_into(op, in.v0, v_end, dt, *in.grade, gear, engine_inertia);
     }
 
     double brake_start(std::size_t j, double v) const {
@@ -366,10 +396,11 @@ private:
     // The end speed over this step at which gear g runs the engine exactly at full load (the
     // point in `out`), or -1 when g cannot deliver even braking at the limit, or can deliver
     // `wished` (then no full-load point lies below it).
-    double full_load_speed(Powertrain& pt, const StepInput& in, int g, double wished, OperatingPoint& out) {
+    double full_load_speed(Powertrain& pt, const StepInput& in, int g, double wished, OperatingPoint& out,
+                           bool engine_inertia = true) {
         const double v0 = in.v0, ds = ds_;
         auto excess = [&](double v_end, OperatingPoint& op) {
-            solve_over_step(pt, in, v_end, g, op);
+            solve_over_step(pt, in, v_end, g, op, engine_inertia);
             if (op.feasible) return std::min(op.engine_torque - op.full_load, -1e-9);
             return std::max(op.engine_torque - op.full_load, 1e-9);
         };
@@ -420,6 +451,20 @@ private:
         }
         if (best >= 0) last_full_load_a_ = (best * best - v0 * v0) / (2 * ds);
         return best;
+    }
+
+    // The end speed over this step that gear g reaches at full load with the engine's own inertia
+    // left out (`wished` where it carries that, -1 where it cannot turn or not even brake to the
+    // limit): what the gear sustains from the present speed, without the one-step cost of a
+    // downshift's engine run-up. The next full-load search's start is left as it was.
+    double sustained_reach(Powertrain& pt, const StepInput& in, int g, double wished) {
+        OperatingPoint q;
+        solve_over_step(pt, in, wished, g, q, /*engine_inertia=*/false);
+        if (q.clutch != kClutchOpen && q.feasible) return wished;
+        const double a = last_full_load_a_;
+        const double v = full_load_speed(pt, in, g, wished, q, /*engine_inertia=*/false);
+        last_full_load_a_ = a;
+        return v;
     }
 
     // The end speed in [lo, hi] at which the engine sits on its drag curve with no brake

@@ -15,6 +15,8 @@ from . import files
 
 CATEGORIES = {"RigidTruck": "rigid_truck", "Tractor": "tractor", "CityBus": "bus", "InterurbanBus": "bus", "Coach": "bus"}
 LOADINGS = ("empty", "reference", "full")
+# GearboxType values VECTO 3.0.x writes (AT in 2.2's files); HES simulates MT and AMT.
+VECTO_GEARBOX_TYPES = ("MT", "AMT", "AT", "ATSerial", "ATPowerSplit", "Custom")
 
 
 @dataclass
@@ -125,9 +127,18 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
     runs = []
     for mission in segment.missions:
         trailer_axles = mission.trailer_axle_count
-        wheels_inertia = tables.reduced_mass_kg(axles, rdyn_m, trailer_axles) * rdyn_m * rdyn_m
+        # As 3.0.1 (DeclarationDataAdapter.CreateVehicleData): fewer axles than the segment's load
+        # shares is an error; axles beyond them are not part of the vehicle (rolling resistance and
+        # wheel inertia alike).
+        needed = len(mission.truck_axle_shares)
+        if len(axles) < needed:
+            files.fail(f"{files.file_name(job.files['vehicle'])}: Body.AxleConfig.Axles",
+                       f"{len(axles)} axles given, HDV class {segment.hdv_class} ({axle_config['Type']}) needs {needed} "
+                       f"(one per axle load share of the segment table)")
+        used_axles = axles[:needed]
+        wheels_inertia = tables.reduced_mass_kg(used_axles, rdyn_m, trailer_axles) * rdyn_m * rdyn_m
         axle_list = [{"rrc_iso": float(a["RRCISO"]), "fz_iso_n": float(a["FzISO"]), "tyres": 4 if a["TwinTyres"] else 2,
-                      "load_share": float(s)} for a, s in zip(axles, mission.truck_axle_shares)]
+                      "load_share": float(s)} for a, s in zip(used_axles, mission.truck_axle_shares)]
         if trailer_axles:
             share = mission.trailer_axle_share / trailer_axles
             axle_list += [{"rrc_iso": decl.TRAILER_RRC, "fz_iso_n": decl.TRAILER_FZ_ISO_N, "tyres": 2, "load_share": share}
@@ -144,6 +155,9 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
         for loading in LOADINGS:
             payload = loadings[loading]
             notes: list = []
+            if len(axles) > needed:
+                notes.append(f"Body.AxleConfig.Axles: {len(axles) - needed} axle(s) beyond the {needed} of HDV class "
+                             f"{segment.hdv_class} ({axle_config['Type']}) not used, as VECTO 3.0.1 does")
             vehicle = {
                 "format": "hes-vehicle",
                 "format_version": 1,
@@ -205,7 +219,12 @@ def _shift_strategy_fields(job) -> dict:
     gbx, path = job.gearbox, job.files["gearbox"]
     kind = files.json_value(gbx, "GearboxType", path, "Body", "string", default="AMT")
     if kind not in ("MT", "AMT"):
-        files.fail(f"{files.file_name(path)}: Body.GearboxType", f"must be MT or AMT, got {kind[:20]!r}")
+        known = kind in VECTO_GEARBOX_TYPES
+        files.fail(f"{files.file_name(path)}: Body.GearboxType",
+                   f"{files.show(kind, 20)} is " + ("a VECTO gearbox type HES does not simulate (torque-converter "
+                                                     "automatics and custom boxes); HES simulates MT and AMT" if known else
+                                                     f"not a VECTO gearbox type ({', '.join(VECTO_GEARBOX_TYPES)}); "
+                                                     f"HES simulates MT and AMT"))
     declaration = bool(gbx.get("SavedInDeclMode", True))
     fields = {"type": kind.lower()}
     if declaration:

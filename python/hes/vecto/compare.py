@@ -453,16 +453,14 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
     unknown = [c for c in configs if c not in CONFIGURATIONS]
     if unknown:
         files.fail("configurations", f"unknown {unknown[0]!r} (known: {', '.join(CONFIGURATIONS)})")
-    summaries = sorted(results_dir.glob("*.vsum"))
-    if not summaries:
-        files.fail(str(results_dir), "no .vsum file")
+    vsum = files.find_vsum(results_dir, job_path)  # the one named after the job, else the only one
     runs = {(r.mission, r.loading): r for r in load_job(job_path, declaration_dir, allow_outside_refs=allow_outside_refs)}
-    vsum = summaries[0]
+    header, _ = files.read_csv_cells(vsum, comments=False)
     rows = files.read_vsum(vsum)
     for column in ("Cycle [-]",):
         if rows and column not in rows[0]:
             files.fail(vsum.name, f"no column {column!r}")
-    version_22 = any(isinstance(row.get("Eair [kWh]"), float) and row["Eair [kWh]"] < 0 for row in rows)
+    version_22 = files.vsum_version(header, rows) == "2.2"
     # What differs between the VECTO versions that wrote the results: the CO2 basis (notes 4.9),
     # and 2.2's 1 Hz steps evaluate the driveline at the step's mean speed, 3.0.1 at its end
     # speed (notes 7.3; for 2.2 inferred from its results, which the mean-speed scheme matches).

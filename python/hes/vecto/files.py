@@ -602,3 +602,43 @@ def read_job(path, *, allow_outside_refs: bool = False, declaration_dir=None) ->
                     full_load=parts["full load"], fuel_map=parts["fuel map"], gear_ratios=ratios[1:],
                     gear_loss_maps=loss_maps[1:], gear_full_loads=full_loads, gear_shift_polygons=polygons, axle_ratio=ratios[0],
                     axle_loss_map=loss_maps[0], retarder=retarder, files=files)
+
+
+# ---------------------------------------------------------------------------- results folders
+
+def find_vsum(results_dir, job_path) -> Path:
+    """The results folder's .vsum: the one named after the job, else the only one."""
+    results_dir, job_path = Path(results_dir), Path(job_path)
+    if not results_dir.is_dir():
+        fail(str(results_dir), "results folder not found")
+    found = sorted(results_dir.glob("*.vsum"))
+    if not found:
+        fail(str(results_dir), "no .vsum file (VECTO's summary of the runs)")
+    named = [p for p in found if p.stem == job_path.stem]
+    if named:
+        return named[0]
+    if len(found) > 1:
+        fail(str(results_dir), f"{len(found)} .vsum files and none named {show(job_path.stem + '.vsum')}")
+    return found[0]
+
+
+def vsum_version(header: list, rows: list) -> str:
+    """'2.2' or '3.0.1', the VECTO version that wrote a .vsum. Its CO2 basis shows in its numbers
+    (notes 4.9): 3.0.1 writes CO2 = 3.16 x FC-Map, 2.2 3.16 x FC-Final; rows where both fit
+    (a WHTC factor of 1) or neither (no fuel columns) do not count. Without such a row: 2.2 writes
+    its losses negative (Eair), 3.0.1 positive; without Eair, 3.0.1 writes a Status column."""
+    votes = {"3.0.1": 0, "2.2": 0}
+    for r in rows:
+        co2, fc_map, fc_final = r.get("CO2 [g/km]"), r.get("FC-Map [g/km]"), r.get("FC-Final [g/km]")
+        if not (isinstance(co2, float) and co2 > 0 and isinstance(fc_map, float) and isinstance(fc_final, float)):
+            continue
+        # 3e-5: the 4 decimals both versions write; 3.0.1's FC-Final can be within 1e-4 of its FC-Map.
+        on_map, on_final = (abs(co2 - 3.16 * fc) <= 3e-5 * co2 for fc in (fc_map, fc_final))
+        if on_map != on_final:
+            votes["3.0.1" if on_map else "2.2"] += 1
+    if votes["3.0.1"] != votes["2.2"]:
+        return max(votes, key=votes.get)
+    air = [r["Eair [kWh]"] for r in rows if isinstance(r.get("Eair [kWh]"), float) and r["Eair [kWh]"] != 0]
+    if air:
+        return "2.2" if any(a < 0 for a in air) else "3.0.1"
+    return "3.0.1" if "Status" in header else "2.2"

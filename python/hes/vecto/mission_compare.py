@@ -36,25 +36,8 @@ def _pct(ours, vecto):
     return 100.0 * (ours - vecto) / vecto if isinstance(vecto, float) and vecto != 0 and math.isfinite(ours) else math.nan
 
 
-def find_vsum(results_dir: Path, job_path: Path) -> Path:
-    """The results folder's .vsum: the one named after the job, else the only one."""
-    if not results_dir.is_dir():
-        files.fail(str(results_dir), "results folder not found")
-    found = sorted(results_dir.glob("*.vsum"))
-    if not found:
-        files.fail(str(results_dir), "no .vsum file (VECTO's summary of the runs)")
-    named = [p for p in found if p.stem == job_path.stem]
-    if named:
-        return named[0]
-    if len(found) > 1:
-        files.fail(str(results_dir), f"{len(found)} .vsum files and none named {files.show(job_path.stem + '.vsum')}")
-    return found[0]
-
-
-def vsum_version(header: list, rows: list) -> str:
-    """'2.2' or '3.0.1': 3.0.1 writes a Status column and its losses positive; 2.2 neither."""
-    negative_air = any(isinstance(r.get("Eair [kWh]"), float) and r["Eair [kWh]"] < 0 for r in rows)
-    return "2.2" if negative_air or "Status" not in header else "3.0.1"
+find_vsum = files.find_vsum
+vsum_version = files.vsum_version
 
 
 @dataclass
@@ -119,7 +102,10 @@ class MissionComparison:
                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
         def cells(r, metric, digits):
-            return f"{r.vecto.get(metric, math.nan):.{digits}f} | {r.ours.get(metric, math.nan):.{digits}f} | {r.difference_percent(metric):+.{max(2, digits)}f}"
+            vecto = r.vecto.get(metric, math.nan)
+            if not math.isfinite(vecto):  # the .vsum lacks the column or the cell
+                return f"n/a | {r.ours.get(metric, math.nan):.{digits}f} | n/a"
+            return f"{vecto:.{digits}f} | {r.ours.get(metric, math.nan):.{digits}f} | {r.difference_percent(metric):+.{max(2, digits)}f}"
 
         for r in self.runs:
             lines.append(f"| {r.vecto_row} | {r.run} | {r.loading_kg:.2f} | {cells(r, 'co2_g_per_km', 2)} | {cells(r, 'fc_map_g_per_km', 2)} | "
@@ -130,6 +116,10 @@ class MissionComparison:
                          f"max {self.max_absolute_error_percent():.3f} %")
             for metric, label in (("fc_map_g_per_km", "FC-Map"), ("fc_final_g_per_km", "FC-Final"), ("distance_km", "distance"),
                                   ("time_s", "driving time")):
+                if not math.isfinite(self.mean_absolute_error_percent(metric)):
+                    column = dict(METRICS)[metric]
+                    lines.append(f"{label}: n/a (no value in the .vsum's column {column!r})")
+                    continue
                 lines.append(f"{label}: mean absolute difference {self.mean_absolute_error_percent(metric):.3f} %, "
                              f"max {self.max_absolute_error_percent(metric):.3f} %")
             if self.vecto_version == "3.0.1":

@@ -76,6 +76,7 @@ class PlannedRun:
     distance_based: bool
     acceleration_limits: object = None  # a .vacc path or None (the declaration Truck.vacc)
     notes: list = field(default_factory=list)
+    model_options: dict = field(default_factory=dict)  # over the vecto preset (engineering: the .vgbx's Inertia)
 
     @property
     def cycle_name(self) -> str:
@@ -90,6 +91,7 @@ class JobPlan:
     inputs: dict              # file -> sha256 of every input read
     hdv_class: object = None
     declaration_dir: object = None
+    vecto_strategy_limits: list = field(default_factory=list)  # (field, reason) VECTO's strategy here cannot follow
 
 
 @dataclass
@@ -152,9 +154,47 @@ def plan_job(job_path, declaration_dir=None, *, missions=None, loadings=None, al
         files.fail(f"{files.file_name(job_path)}: Body.SavedInDeclMode", "must be true or false")
     if job_body.get("EngineOnlyMode") is True:
         files.fail(f"{files.file_name(job_path)}: Body.EngineOnlyMode", "engine-only jobs are not simulated by HES")
+    _check_driver_settings(job_body, job_path, declared)
     if declared:
         return _plan_declaration(job_path, declaration_dir, missions, loadings, allow_outside_refs)
     return _plan_engineering(job_path, declaration_dir, missions, loadings, allow_outside_refs)
+
+
+# HES's VECTO driver (cpp/src/control/vecto_driver.hpp) has VECTO's declaration driver settings
+# built in (notes 1.2, 6.2, 6.3): look-ahead coasting on, at -0.5 m/s2 from 50 km/h; overspeed
+# +5 km/h downhill above a 50 km/h target. (field, key, value) as a job would write them.
+_DECLARATION_DRIVER = (("LAC", "Enabled", True), ("LAC", "Dec", -0.5), ("LAC", "MinSpeed", 50.0),
+                       ("OverSpeedEcoRoll", "MinSpeed", 50.0), ("OverSpeedEcoRoll", "OverSpeed", 5.0))
+
+
+def _check_driver_settings(job_body: dict, job_path: Path, declared: bool) -> None:
+    """The job's driver settings where they would change what VECTO simulates and HES cannot
+    follow: refused with the field, never run with other settings than VECTO's. 3.0.1 reads
+    only OverSpeedEcoRoll.Mode in declaration mode (the rest is fixed); in engineering mode it
+    reads LAC and OverSpeedEcoRoll too."""
+    name = files.file_name(job_path)
+    for key in ("LAC", "OverSpeedEcoRoll"):
+        if key in job_body and not isinstance(job_body[key], dict):
+            files.fail(f"{name}: Body.{key}", "must be an object")
+    mode = (job_body.get("OverSpeedEcoRoll") or {}).get("Mode", "OverSpeed")
+    if not isinstance(mode, str) or mode.casefold() != "overspeed":
+        # 3.0.1 accepts EcoRoll but has no eco-roll: such a run has no overspeed (notes 6.2).
+        files.fail(f"{name}: Body.OverSpeedEcoRoll.Mode",
+                   f"{files.show(mode)} is not simulated by HES: its VECTO driver always allows overspeed (+5 km/h "
+                   f"downhill), as VECTO runs Mode 'OverSpeed'; with 'EcoRoll' VECTO 3.0.1 has no overspeed")
+    if declared:
+        return
+    for group, key, fixed in _DECLARATION_DRIVER:
+        obj = job_body.get(group)
+        if not isinstance(obj, dict) or key not in obj:
+            continue
+        value = obj[key]
+        same = value is fixed if isinstance(fixed, bool) else (files._is_number(value) and abs(float(value) - fixed) < 1e-9)
+        if not same:
+            files.fail(f"{name}: Body.{group}.{key}",
+                       f"{files.show(json.dumps(value), 40)} is not simulated by HES: its VECTO driver uses VECTO's "
+                       f"declaration value {json.dumps(fixed)} (look-ahead coasting from 50 km/h at -0.5 m/s2, "
+                       f"overspeed +5 km/h above 50 km/h)")
 
 
 def _plan_declaration(job_path, declaration_dir, missions, loadings, allow_outside_refs) -> JobPlan:
@@ -234,8 +274,15 @@ def _engineering_vehicle(job, job_path) -> tuple:
     inertia = _number(eng, "Inertia", epath, "Body", minimum=0, default=0.0)
     if not inertia > 0:
         files.fail(f"{files.file_name(epath)}: Body.Inertia", "an engineering-mode engine needs its inertia (> 0 kg m2)")
-    torque_reserve = _number(gbx, "TorqueReserve", gpath, "Body", minimum=0, default=20.0) / 100
+    # .vgbx keys as VECTO writes them (notes 1.7): TqReserve and StartTqReserve in %.
+    torque_reserve = _number(gbx, "TqReserve", gpath, "Body", minimum=0, default=20.0) / 100
+    start_reserve = _number(gbx, "StartTqReserve", gpath, "Body", minimum=0, default=20.0) / 100
+    for key, limit in (("TqReserve", torque_reserve), ("StartTqReserve", start_reserve)):
+        if limit > 0.9:
+            files.fail(f"{files.file_name(gpath)}: Body.{key}", f"must be <= 90 %, got {100 * limit:g}")
+    skip_gears = files.json_value(gbx, "SkipGears", gpath, "Body", "bool", default=True)
     shift_time = _number(gbx, "ShiftTime", gpath, "Body", minimum=0, default=2.0)
+    _engineering_gearbox_limits(gbx, gpath)
     vehicle = {
         "format": "hes-vehicle", "format_version": 1,
         "name": f"{Path(job_path).stem[:200]}",
@@ -258,7 +305,8 @@ def _engineering_vehicle(job, job_path) -> tuple:
         },
         "gearbox": {
             "gears": importer._gears(job, notes),  # with the engineering-mode .vgbs polygons
-            "torque_reserve": min(torque_reserve, 0.9), "shift_delay_s": shift_time,
+            "torque_reserve": torque_reserve, "start_torque_reserve": start_reserve, "skip_gears": skip_gears,
+            "shift_delay_s": shift_time,
             **importer._shift_strategy_fields(job),  # box type, traction interruption, early upshift
         },
         "final_drive": {"ratio": float(job.axle_ratio), **importer._loss_map(job.axle_loss_map, "axle loss map", notes)},
@@ -273,6 +321,36 @@ def _engineering_vehicle(job, job_path) -> tuple:
     return vehicle, loading, curb + extra, notes
 
 
+def _engineering_gearbox_limits(gbx: dict, gpath: Path) -> None:
+    """What an engineering-mode .vgbx may ask for that HES does not simulate: refused by field."""
+    name = files.file_name(gpath)
+    converter = gbx.get("TorqueConverter")
+    if isinstance(converter, dict) and converter.get("Enabled") is True:
+        files.fail(f"{name}: Body.TorqueConverter.Enabled", "a torque converter is not simulated by HES (MT or AMT "
+                                                             "gearboxes without one)")
+    for i, gear in enumerate(gbx.get("Gears") or []):
+        if i > 0 and isinstance(gear, dict) and gear.get("TCactive") is True:
+            files.fail(f"{name}: Body.Gears[{i}].TCactive", "a torque converter is not simulated by HES (MT or AMT "
+                                                            "gearboxes without one)")
+
+
+# VECTO's shift strategy in HES (cpp/src/control/vecto_shift.hpp) has these .vgbx values built
+# in, as declaration mode fixes them (notes 5.1); an engineering job that sets others cannot be
+# run with it (the HES rules take TqReserve from the file).
+_VECTO_STRATEGY_FIXED = (("TqReserve", 20.0, "%"), ("StartSpeed", 2.0, "m/s"), ("StartAcc", 0.6, "m/s2"))
+
+
+def _vecto_strategy_limits(gbx: dict, gpath: Path) -> list:
+    out = []
+    for key, fixed, unit in _VECTO_STRATEGY_FIXED:
+        value = gbx.get(key)
+        if files._is_number(value) and abs(float(value) - fixed) > 1e-9:
+            out.append((f"{files.file_name(gpath)}: Body.{key}",
+                        f"{float(value):g} {unit} is not simulated with VECTO's shift strategy in HES, which uses "
+                        f"VECTO's declaration value {fixed:g} {unit} (--shift-strategy hes takes the file's TqReserve)"))
+    return out
+
+
 def _engineering_aux(job_body: dict, job_path: Path) -> None:
     """Engineering-mode auxiliaries are .vaux efficiency maps driven by a supply power per step
     (Aux_<ID> cycle columns, notes 4.6): HES has no speed-dependent aux map, so a job that lists
@@ -285,7 +363,13 @@ def _engineering_aux(job_body: dict, job_path: Path) -> None:
         if isinstance(path, str) and not files.is_no_file(path):
             files.fail(f"{files.file_name(job_path)}: Body.Aux[{i}].Path",
                        "engineering-mode .vaux auxiliaries (efficiency maps over engine speed) are not simulated by "
-                       "HES; give their power in the cycle's Padd column [kW] instead")
+                       "HES (nor is a cycle's Padd column other than 0)")
+        # 3.0.1's engineering mode takes every entry as a .vaux map; an entry without one (a declaration
+        # technology) would have no power in HES, silently: refused.
+        files.fail(f"{files.file_name(job_path)}: Body.Aux[{i}]",
+                   "an engineering-mode auxiliary without a .vaux file is not simulated by HES (VECTO's engineering "
+                   "mode reads each auxiliary's .vaux map; the declaration technology tables apply in declaration "
+                   "mode only): remove the entry or set SavedInDeclMode true")
 
 
 def _vdri_kind(path: Path) -> bool:
@@ -314,6 +398,9 @@ def _plan_engineering(job_path, declaration_dir, missions, loadings, allow_outsi
         vacc_path = files.resolve(vacc, job_path, "Body.VACC", roots)
         files.read_vacc(vacc_path)  # checked before any run
     vehicle, loading, mass, _ = _engineering_vehicle(job, job_path)  # import notes stay in the vehicle's source
+    # The gearbox's own inertia (at its input, notes 4.3), which declaration mode sets to 0.
+    gearbox_inertia = _number(job.gearbox, "Inertia", job.files["gearbox"], "Body", minimum=0, default=0.0)
+    options = {"gearbox_inertia_kgm2": gearbox_inertia} if gearbox_inertia > 0 else {}
     runs, seen = [], {}
     for i, ref in enumerate(cycles):
         if not isinstance(ref, str):
@@ -327,7 +414,7 @@ def _plan_engineering(job_path, declaration_dir, missions, loadings, allow_outsi
         v["name"] = f"{vehicle['name']} / {stem}"
         runs.append(PlannedRun(name=run_name, mission=stem, loading="job", loading_kg=loading, mass_kg=mass, vehicle=v,
                                cycle_path=path, whtc_weights=(1 / 3, 1 / 3, 1 / 3), distance_based=distance,
-                               acceleration_limits=vacc_path))
+                               acceleration_limits=vacc_path, model_options=dict(options)))
     runs = _select(runs, missions, None, [r.mission for r in runs], "cycle of this engineering-mode job")
     if loadings:
         files.fail("--loadings", "an engineering-mode job has one loading, its own (Body.Loading of the .vveh)")
@@ -335,7 +422,8 @@ def _plan_engineering(job_path, declaration_dir, missions, loadings, allow_outsi
     inputs.update({str(r.cycle_path): _digest(r.cycle_path) for r in runs})
     if vacc_path:
         inputs[str(vacc_path)] = _digest(vacc_path)
-    return JobPlan(Path(job_path), "engineering", runs, inputs, None, declaration_dir)
+    return JobPlan(Path(job_path), "engineering", runs, inputs, None, declaration_dir,
+                   _vecto_strategy_limits(job.gearbox, job.files["gearbox"]))
 
 
 # ------------------------------------------------------------------------------------ running
@@ -367,7 +455,7 @@ def _load_cycle(run: PlannedRun):
 def _simulate(run: PlannedRun, cycle, shift_strategy, record_steps):
     from ..api import prepare
 
-    options = {"shift_strategy": shift_strategy} if shift_strategy is not None else None
+    options = {**run.model_options, **({"shift_strategy": shift_strategy} if shift_strategy is not None else {})} or None
     prepared = prepare(run.vehicle, model="vecto", model_options=options, whtc_weights_outside_phases=run.whtc_weights)
     kwargs = {}
     if run.distance_based:
@@ -405,6 +493,28 @@ def _row(plan: JobPlan, run: PlannedRun, result, error: str | None) -> dict:
     return row, warnings
 
 
+# The distance-based loop's InputErrors about a run, not about an input (cpp/src/simulate_distance.cpp).
+_RUN_FAILURES = ("the vehicle cannot drive off", "the vehicle does not reach the end of the cycle")
+
+
+def _stuck_reason(path: Path, reason: str) -> str:
+    """Why a run could not drive off where the cycle says why: a stop whose next row is another
+    stop leaves a target of 0 km/h to drive off towards (VECTO's MunicipalUtility has 33)."""
+    if not reason.startswith(_RUN_FAILURES[0]):
+        return ""
+    try:
+        at = float(reason.split("s = ", 1)[1].split()[0])
+        cycle = files.read_vdri(path)
+    except (ValueError, IndexError, _core.InputError):
+        return ""
+    s, v, stop = cycle.get("s", []), cycle.get("v", []), cycle.get("stop", [])
+    for i in range(len(s) - 1):
+        if abs(s[i] - at) < 1e-6 and stop[i] > 0 and v[i + 1] == 0:
+            return (f" (its next row, s = {s[i + 1]:g} m, is another stop, so the target after this stop is 0 km/h; "
+                    f"HES's VECTO driver does not drive off towards 0 km/h)")
+    return ""
+
+
 def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=None) -> JobRun:
     """Simulates every planned run on a thread pool (the core releases the GIL)."""
     # VECTO's missions run as VECTO runs them: its driver and its shift strategy, unless asked otherwise.
@@ -415,6 +525,8 @@ def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=No
         files.fail("--workers", f"must be a whole number >= 1, got {workers!r}")
     if not plan.runs:
         files.fail(str(plan.job_path), "no run to simulate")
+    if shift_strategy == "vecto" and plan.vecto_strategy_limits:
+        files.fail(*plan.vecto_strategy_limits[0])
     cycles = {}
     for run in plan.runs:  # every cycle read and checked before the first simulation
         if run.cycle_path not in cycles:
@@ -424,8 +536,12 @@ def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=No
         start = time.perf_counter()
         try:
             result, error = _simulate(run, cycles[run.cycle_path], shift_strategy, record_steps), None
-        except _core.InputError:
-            raise
+        except _core.InputError as e:
+            if not e.reason.startswith(_RUN_FAILURES):  # inputs were checked before: this is bad input
+                raise
+            # The run could not be driven to the cycle's end (the inputs are valid): this run aborts, as
+            # in VECTO's Status column, and the others go on.
+            result, error = None, f"{files.file_name(run.cycle_path)}: {e.reason}{_stuck_reason(run.cycle_path, e.reason)}"
         except (_core.DivergedError, RuntimeError) as e:  # the run failed; the others go on (as VECTO's Aborted)
             result, error = None, str(e).splitlines()[0] if str(e) else type(e).__name__
         return result, error, time.perf_counter() - start

@@ -1,0 +1,299 @@
+"""`hes vecto run`, `hes vecto import` and `hes vecto compare` on VECTO jobs that are not the two
+reference jobs: variants of them built here at test time from ../shared/reference (other axle
+configurations and classes, gearbox types, driver settings, engineering-mode gearbox fields,
+.vsum files without some columns, a declaration mission HES cannot drive). Each either runs
+with a result that follows from the unchanged job, or fails with one line naming the file, the
+field and the reason. The reference data is third party: copied into tmp_path, never into the
+repository."""
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+import hes
+import hes.vecto
+from hes import cli
+from hes.vecto import files, mission_compare, run as vrun
+
+from conftest import REPO
+
+VECTO = REPO.parent / "shared" / "reference" / "vecto"
+DECLARATION = VECTO / "declaration"
+STEM_40T = "40t_Long_Haul_Truck"
+RESULTS_40T_301 = VECTO / "40t-long-haul-truck" / "results-vecto-3.0.1"
+RESULTS_40T_22 = VECTO / "40t-long-haul-truck" / "results-vecto-2.2"
+RESULTS_12T_22 = VECTO / "12t-delivery-truck" / "results-vecto-2.2"
+pytestmark = pytest.mark.skipif(not (VECTO / "40t-long-haul-truck" / f"{STEM_40T}.vecto").exists(),
+                                reason=f"VECTO reference data not found at {VECTO}")
+
+
+def job_40t(folder, vehicle=None, gearbox=None, job=None, engineering=False):
+    """The 40 t job copied to `folder` (results left out), its JSON bodies changed by the callables."""
+    shutil.copytree(VECTO / "40t-long-haul-truck", folder, ignore=shutil.ignore_patterns("results-*"))
+    edits = {"vveh": vehicle, "vgbx": gearbox, "vecto": job, "veng": None}
+    for ext, change in edits.items():
+        path = folder / f"{STEM_40T}.{ext}"
+        doc = json.loads(path.read_text(encoding="utf-8-sig"))
+        if engineering:
+            doc["Body"]["SavedInDeclMode"] = False
+        if change:
+            change(doc["Body"])
+        path.write_text("\ufeff" + json.dumps(doc, indent=2), encoding="utf-8")
+    return folder / f"{STEM_40T}.vecto"
+
+
+def engineering_40t(folder, gearbox=None, job=None, cycle="cycles\\RD copy.vdri"):
+    """An engineering-mode 40 t: its own loading and axle shares, the Regional Delivery cycle copied
+    into a subfolder (named with a Windows separator and a space), no auxiliaries."""
+    def vehicle(b):
+        b.update(Loading=12000.0, CurbWeightExtra=7500.0)
+        for axle, share in zip(b["AxleConfig"]["Axles"], (0.45, 0.55)):
+            axle["AxleWeightShare"] = share
+
+    def job_body(b):
+        b.update(Cycles=[cycle], Aux=[])
+        if job:
+            job(b)
+
+    path = job_40t(folder, vehicle=vehicle, gearbox=gearbox, job=job_body, engineering=True)
+    (folder / "cycles").mkdir()
+    shutil.copy(DECLARATION / "MissionCycles" / "RegionalDelivery.vdri", folder / "cycles" / "RD copy.vdri")
+    return path
+
+
+def error_of(call, *args, **kwargs):
+    with pytest.raises(hes.InputError) as info:
+        call(*args, **kwargs)
+    return info.value
+
+
+def one_line_exit_2(argv, capsys):
+    assert cli.main([str(a) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("hes: error: "), err
+    return err.strip()
+
+
+def axle(twin):
+    return {"Inertia": 14.9, "Wheels": "315/70 R22.5", "AxleWeightShare": 0.0, "TwinTyres": twin, "RRCISO": 0.0065,
+            "FzISO": 31300.0}
+
+
+# ------------------------------------------------------------------ axles against the segment table
+
+def test_fewer_axles_than_the_segment_needs_is_one_line(tmp_path, capsys):
+    # A 6x2 tractor is class 10, whose segment row gives three axle load shares (15/10/20 on LH).
+    job = job_40t(tmp_path / "j", vehicle=lambda b: b["AxleConfig"].update(Type="6x2"))
+    e = error_of(vrun.plan_job, job, DECLARATION)
+    assert e.field == f"{STEM_40T}.vveh: Body.AxleConfig.Axles"
+    assert e.reason == "2 axles given, HDV class 10 (6x2) needs 3 (one per axle load share of the segment table)"
+    for command in ("run", "import"):
+        err = one_line_exit_2(["vecto", command, job, "--declaration", DECLARATION, "--out", tmp_path / "o"], capsys)
+        assert err == f"hes: error: {e.field}: {e.reason}"
+
+
+def test_an_axle_beyond_the_segments_is_not_part_of_the_vehicle(tmp_path):
+    # VECTO 3.0.1 uses the first axles, one per load share; a third axle on a 4x2 changes nothing,
+    # neither the rolling resistance nor the wheels' inertia (it was counted in the inertia before).
+    base = hes.vecto.load_job(job_40t(tmp_path / "a"), DECLARATION)
+    extra = hes.vecto.load_job(job_40t(tmp_path / "b", vehicle=lambda b: b["AxleConfig"]["Axles"].append(axle(False))),
+                               DECLARATION)
+    assert [r.name for r in extra] == [r.name for r in base]
+    for a, b in zip(base, extra):
+        assert b.vehicle["vehicle"] == a.vehicle["vehicle"]
+        assert any("1 axle(s) beyond the 2 of HDV class 5 (4x2) not used" in n for n in b.vehicle["source"]["import_notes"])
+
+
+def test_a_three_axle_tractor_runs_its_class_10_missions(tmp_path):
+    job = job_40t(tmp_path / "j", vehicle=lambda b: (b["AxleConfig"].update(Type="6x2"),
+                                                      b["AxleConfig"]["Axles"].append(axle(False))))
+    plan = vrun.plan_job(job, DECLARATION)
+    assert str(plan.hdv_class) == "10"
+    assert [(r.mission, r.loading) for r in plan.runs] == [(m, l) for m in ("LongHaul", "RegionalDelivery")
+                                                           for l in ("empty", "reference", "full")]
+    axles = plan.runs[0].vehicle["vehicle"]["axles"]
+    # Three truck axles (15/10/20 %) and two trailer axles sharing 55 %, shares normalised to 1.
+    assert len(axles) == 5 and sum(a["load_share"] for a in axles) == pytest.approx(1)
+    assert [a["load_share"] for a in axles[:3]] == pytest.approx([0.15, 0.10, 0.20])
+
+
+# ------------------------------------------------------------------ gearbox types
+
+@pytest.mark.parametrize("kind, reason", [
+    ("ATSerial", "'ATSerial' is a VECTO gearbox type HES does not simulate (torque-converter automatics and custom "
+                 "boxes); HES simulates MT and AMT"),
+    ("SMT", "'SMT' is not a VECTO gearbox type (MT, AMT, AT, ATSerial, ATPowerSplit, Custom); HES simulates MT and AMT"),
+])
+def test_gearbox_types_hes_does_not_simulate(kind, reason, tmp_path, capsys):
+    job = job_40t(tmp_path / "j", gearbox=lambda b: b.update(GearboxType=kind))
+    err = one_line_exit_2(["vecto", "run", job, "--declaration", DECLARATION, "--out", tmp_path / "o"], capsys)
+    assert err == f"hes: error: {STEM_40T}.vgbx: Body.GearboxType: {reason}"
+
+
+# ------------------------------------------------------------------ driver settings
+
+ECOROLL = ("'EcoRoll' is not simulated by HES: its VECTO driver always allows overspeed (+5 km/h downhill), as VECTO "
+           "runs Mode 'OverSpeed'; with 'EcoRoll' VECTO 3.0.1 has no overspeed")
+
+
+def test_eco_roll_is_refused_in_both_modes(tmp_path, capsys):
+    # 3.0.1 reads OverSpeedEcoRoll.Mode even in declaration mode; EcoRoll there means no overspeed,
+    # which HES's VECTO driver cannot do: it was run as OverSpeed before.
+    def eco(b):
+        b["OverSpeedEcoRoll"]["Mode"] = "EcoRoll"
+
+    job = job_40t(tmp_path / "d", job=eco)
+    expected = f"hes: error: {STEM_40T}.vecto: Body.OverSpeedEcoRoll.Mode: {ECOROLL}"
+    assert one_line_exit_2(["vecto", "run", job, "--declaration", DECLARATION, "--out", tmp_path / "o"], capsys) == expected
+    assert one_line_exit_2(["vecto", "compare", job, RESULTS_40T_301, "--missions", "--declaration", DECLARATION],
+                           capsys) == expected
+    assert error_of(vrun.plan_job, engineering_40t(tmp_path / "e", job=eco)).field == \
+        f"{STEM_40T}.vecto: Body.OverSpeedEcoRoll.Mode"
+
+
+def test_declaration_mode_ignores_the_jobs_lac_settings_as_vecto_does(tmp_path):
+    job = job_40t(tmp_path / "d", job=lambda b: b["LAC"].update(Enabled=False, Dec=-1.0))
+    assert len(vrun.plan_job(job, DECLARATION).runs) == 6
+
+
+@pytest.mark.parametrize("group, key, value", [("LAC", "Enabled", False), ("LAC", "Dec", -0.3), ("LAC", "MinSpeed", 60.0),
+                                               ("OverSpeedEcoRoll", "OverSpeed", 10.0)])
+def test_engineering_driver_settings_hes_does_not_simulate(group, key, value, tmp_path):
+    job = engineering_40t(tmp_path / "e", job=lambda b: b[group].update({key: value}))
+    e = error_of(vrun.plan_job, job)
+    assert e.field == f"{STEM_40T}.vecto: Body.{group}.{key}"
+    assert e.reason.startswith(f"'{json.dumps(value)}' is not simulated by HES: its VECTO driver uses VECTO's declaration value")
+
+
+# ------------------------------------------------------------------ engineering-mode gearbox
+
+def test_engineering_gearbox_fields_are_read_from_the_vgbx(tmp_path):
+    # TqReserve (it was looked up as "TorqueReserve" and always defaulted to 20 %), StartTqReserve,
+    # SkipGears, and the gearbox's inertia as the model option at the gearbox input.
+    job = engineering_40t(tmp_path / "e", gearbox=lambda b: b.update(TqReserve=30.0, StartTqReserve=25.0, SkipGears=False,
+                                                                     Inertia=1.5))
+    plan = vrun.plan_job(job)
+    gearbox = plan.runs[0].vehicle["gearbox"]
+    assert (gearbox["torque_reserve"], gearbox["start_torque_reserve"], gearbox["skip_gears"]) == (0.3, 0.25, False)
+    assert plan.runs[0].model_options == {"gearbox_inertia_kgm2": 1.5}
+    # VECTO's shift strategy here has the declaration torque reserve built in: refused for it.
+    e = error_of(vrun.execute, plan, shift_strategy="vecto")
+    assert e.field == f"{STEM_40T}.vgbx: Body.TqReserve"
+    assert e.reason.startswith("30 % is not simulated with VECTO's shift strategy in HES")
+
+
+def test_engineering_gearbox_inertia_adds_rotating_energy(tmp_path):
+    base = vrun.run_job(engineering_40t(tmp_path / "a"), shift_strategy="hes", record_steps=False)
+    heavy = vrun.run_job(engineering_40t(tmp_path / "b", gearbox=lambda b: b.update(Inertia=5.0)), shift_strategy="hes",
+                         record_steps=False)
+    a, b = base.summary.iloc[0], heavy.summary.iloc[0]
+    assert a["status"] == b["status"] == "Success"
+    assert a["distance_km"] == pytest.approx(25.836, abs=1e-6) and b["distance_km"] == pytest.approx(25.836, abs=1e-6)
+    assert base.results[a["run"]].summary["energy_kwh"].get("gearbox_inertia", 0.0) == 0.0
+    assert heavy.results[b["run"]].summary["energy_kwh"]["gearbox_inertia"] != 0.0
+
+
+@pytest.mark.parametrize("gearbox, field", [
+    (lambda b: b["TorqueConverter"].update(Enabled=True), "Body.TorqueConverter.Enabled"),
+    (lambda b: b["Gears"][1].update(TCactive=True), "Body.Gears[1].TCactive"),
+])
+def test_engineering_torque_converter_is_refused(gearbox, field, tmp_path):
+    e = error_of(vrun.plan_job, engineering_40t(tmp_path / "e", gearbox=gearbox))
+    assert e.field == f"{STEM_40T}.vgbx: {field}"
+    assert e.reason == "a torque converter is not simulated by HES (MT or AMT gearboxes without one)"
+
+
+def test_engineering_aux_without_a_vaux_file_is_refused(tmp_path):
+    # The declaration job's aux list (technologies, no .vaux) in an engineering job had no power at all.
+    job = engineering_40t(tmp_path / "e", job=lambda b: b.update(Aux=[{"ID": "FAN", "Type": "Fan", "Path": "<NOFILE>",
+                                                                      "Technology": "Crankshaft mounted - Electronically controlled visco clutch"}]))
+    e = error_of(vrun.plan_job, job)
+    assert e.field == f"{STEM_40T}.vecto: Body.Aux[0]"
+    assert e.reason.startswith("an engineering-mode auxiliary without a .vaux file is not simulated by HES")
+
+
+def test_engineering_time_cycle_with_crlf_and_bom_runs_as_with_lf(tmp_path):
+    t = np.arange(0, 301)
+    v = np.minimum(t * 2.0, 60.0)
+    v[270:] = np.maximum(60 - (t[270:] - 270) * 2.0, 0)
+    rows = [f"{a},{b:g},{1.0 if 100 < a < 200 else 0:g}" for a, b in zip(t, v)]
+    out = {}
+    for name, nl, bom in (("lf", "\n", ""), ("crlf", "\r\n", "\ufeff")):
+        job = engineering_40t(tmp_path / name, cycle="cycles/my time cycle.vdri")
+        (tmp_path / name / "cycles" / "my time cycle.vdri").write_text(bom + "<t>,<v>,<grad>" + nl + nl.join(rows) + nl,
+                                                                         encoding="utf-8")
+        out[name] = vrun.run_job(job, shift_strategy="hes", record_steps=False).summary.iloc[0]
+    assert out["lf"]["status"] == "Success" and out["lf"]["time_s"] == 300
+    # The trace's own distance: trapezoid of the 1 Hz samples.
+    assert out["lf"]["distance_km"] == pytest.approx(np.sum((v[1:] + v[:-1]) / 2) / 3.6 / 1000, rel=1e-3)
+    for column in ("distance_km", "co2_g_per_km", "fc_final_g_per_km"):
+        assert out["crlf"][column] == out["lf"][column]
+
+
+# ------------------------------------------------------------------ a mission HES's driver cannot drive
+
+def test_municipal_utility_run_aborts_and_the_others_go_on(tmp_path, capsys):
+    # A rigid 4x2 over 16 t is class 4 (Long Haul, Regional Delivery, Municipal Utility). Municipal
+    # Utility has stops whose next row is another stop: the target after them is 0 km/h. That run
+    # used to stop the whole job as bad input (exit 2); now it is one aborted run (exit 3).
+    job = job_40t(tmp_path / "j", vehicle=lambda b: b.update(VehCat="RigidTruck", MassMax=18.0))
+    done = vrun.run_job(job, DECLARATION, missions=["RegionalDelivery", "MunicipalUtility"], loadings=["empty"],
+                        record_steps=False)
+    rows = done.summary.set_index("run")
+    assert rows.loc["RegionalDelivery_empty", "status"] == "Success"
+    assert rows.loc["RegionalDelivery_empty", "distance_km"] == pytest.approx(25.836, abs=1e-6)
+    assert rows.loc["MunicipalUtility_empty", "status"] == "Aborted"
+    assert rows.loc["MunicipalUtility_empty", "error"] == (
+        "MunicipalUtility.vdri: the vehicle cannot drive off at s = 2731.000000 m (its next row, s = 2768 m, is another "
+        "stop, so the target after this stop is 0 km/h; HES's VECTO driver does not drive off towards 0 km/h)")
+    assert cli.main(["vecto", "run", str(job), "--declaration", str(DECLARATION), "--out", str(tmp_path / "o"),
+                     "--missions", "MunicipalUtility", "--loadings", "empty", "--no-steps"]) == 3
+    assert "hes: error: run MunicipalUtility_empty aborted: MunicipalUtility.vdri" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ VECTO's summaries
+
+def vsum_rows(path, drop=()):
+    header, _ = files.read_csv_cells(path, comments=False)
+    rows = [{k: v for k, v in r.items() if k not in drop} for r in files.read_vsum(path)]
+    return [h for h in header if h not in drop], rows
+
+
+@pytest.mark.parametrize("drop", [(), ("Status",), ("Eair [kWh]",), ("Status", "Eair [kWh]")])
+def test_the_vsum_version_follows_its_co2_basis(drop):
+    # 3.0.1 writes CO2 = 3.16 x FC-Map, 2.2 3.16 x FC-Final. A 3.0.1 summary without its Status column
+    # was taken for 2.2 and compared on the wrong CO2 basis (MAE 0.94 % instead of 0.11 %).
+    assert files.vsum_version(*vsum_rows(RESULTS_40T_301 / f"{STEM_40T}.vsum", drop)) == "3.0.1"
+    assert files.vsum_version(*vsum_rows(RESULTS_40T_22 / f"{STEM_40T}.vsum", drop)) == "2.2"
+    assert files.vsum_version(*vsum_rows(RESULTS_12T_22 / "12t Delivery Truck.vsum", drop)) == "2.2"
+
+
+def test_compare_takes_the_vsum_named_after_the_job(tmp_path):
+    folder = tmp_path / "results"
+    folder.mkdir()
+    shutil.copy(RESULTS_40T_22 / f"{STEM_40T}.vsum", folder / "another job.vsum")
+    shutil.copy(RESULTS_40T_301 / f"{STEM_40T}.vsum", folder / f"{STEM_40T}.vsum")
+    assert files.find_vsum(folder, VECTO / "40t-long-haul-truck" / f"{STEM_40T}.vecto").name == f"{STEM_40T}.vsum"
+
+
+def test_missions_compare_without_an_fc_map_column(tmp_path):
+    # One .vsum row (Regional Delivery empty), FC-Map and Status columns removed: compared on 3.0.1's
+    # basis, the CO2 difference as with the whole summary, and no "nan %" in the table.
+    text = (RESULTS_40T_301 / f"{STEM_40T}.vsum").read_text(encoding="utf-8-sig").splitlines()
+    header = text[0].split(",")
+    keep = [i for i, h in enumerate(header) if h not in ("FC-Map [g/km]", "FC-Map [g/h]", "Status")]
+    folder = tmp_path / "results"
+    folder.mkdir()
+    (folder / f"{STEM_40T}.vsum").write_text("\n".join(",".join(line.split(",")[i] for i in keep) for line in text[:2]) + "\n",
+                                             encoding="utf-8")
+    job = VECTO / "40t-long-haul-truck" / f"{STEM_40T}.vecto"
+    c = mission_compare.compare_missions(job, folder, DECLARATION)
+    assert c.vecto_version == "3.0.1" and [r.run for r in c.runs] == ["RegionalDelivery_empty"]
+    full = vrun.run_job(job, DECLARATION, missions=["RegionalDelivery"], loadings=["empty"], record_steps=False)
+    assert c.runs[0].ours["co2_g_per_km"] == full.summary.iloc[0]["co2_g_per_km"]
+    assert c.runs[0].difference_percent("co2_g_per_km") == pytest.approx(
+        100 * (full.summary.iloc[0]["co2_g_per_km"] / 702.0796 - 1))
+    table = c.table()
+    assert "nan" not in table
+    assert "FC-Map: n/a (no value in the .vsum's column 'FC-Map [g/km]')" in table

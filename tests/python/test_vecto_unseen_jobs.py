@@ -297,3 +297,35 @@ def test_missions_compare_without_an_fc_map_column(tmp_path):
     table = c.table()
     assert "nan" not in table
     assert "FC-Map: n/a (no value in the .vsum's column 'FC-Map [g/km]')" in table
+
+
+# ------------------------------------------------------------------ a gear's own full-load curve
+
+def gear_curve_job(folder, scale):
+    """The 40 t with gear 3 given the engine's full-load curve scaled by `scale` as its own."""
+    def gearbox(b):
+        b["Gears"][3]["FullLoadCurve"] = "gear 3.vfld"
+
+    job = job_40t(folder, gearbox=gearbox)
+    lines = (folder / f"{STEM_40T}.vfld").read_text(encoding="utf-8-sig").splitlines()
+    rows = [line.split(",") for line in lines[1:] if line.strip()]
+    (folder / "gear 3.vfld").write_text(lines[0] + "\n" + "\n".join(
+        f"{r[0]},{float(r[1]) * scale:g},{r[2]},{r[3]}" for r in rows) + "\n", encoding="utf-8")
+    return job
+
+
+def test_a_gear_full_load_curve_that_limits_the_engine_is_refused(tmp_path, capsys):
+    # It was read and ignored: the gear ran on the engine's full load. 0.8 x 2300 Nm, the first point of
+    # the largest shortfall (the engine is flat at 2300 Nm from 1000 rpm).
+    job = gear_curve_job(tmp_path / "low", 0.8)
+    err = one_line_exit_2(["vecto", "import", job, "--declaration", DECLARATION, "--out", tmp_path / "o"], capsys)
+    assert err == (f"hes: error: {STEM_40T}.vgbx: Body.Gears[3].FullLoadCurve: limits the engine's torque in gear 3 "
+                   f"(1840 Nm at 1000 rpm, the engine gives 2300 Nm): a gear's own full-load curve is not simulated by HES")
+
+
+def test_a_gear_full_load_curve_above_the_engines_changes_nothing(tmp_path):
+    base = hes.vecto.load_job(job_40t(tmp_path / "a"), DECLARATION)
+    same = hes.vecto.load_job(gear_curve_job(tmp_path / "b", 1.0), DECLARATION)
+    for a, b in zip(base, same):
+        assert {k: v for k, v in b.vehicle.items() if k != "source"} == {k: v for k, v in a.vehicle.items() if k != "source"}
+        assert any("Gears[3].FullLoadCurve: at or above the engine's full load" in n for n in b.vehicle["source"]["import_notes"])

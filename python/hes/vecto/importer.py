@@ -9,6 +9,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .. import _core
 from . import declaration as decl
 from . import files
@@ -236,8 +238,31 @@ def _shift_strategy_fields(job) -> dict:
     return fields
 
 
+def _check_gear_full_loads(job, notes) -> None:
+    """A gear's own full-load curve (.vgbx Gears[i].FullLoadCurve) limits the engine's torque in
+    that gear and shapes its shift polygons (3.0.1 takes the point-wise minimum, notes 5.2). HES
+    has no per-gear limit: a curve at or above the engine's over the engine's speeds changes
+    nothing and is noted; one below it anywhere is refused, never ignored."""
+    engine = job.full_load
+    for i, curve in enumerate(job.gear_full_loads):
+        if curve is None:
+            continue
+        speeds = sorted(set(engine["speed_rpm"]) | {n for n in curve["speed_rpm"]
+                                                    if engine["speed_rpm"][0] <= n <= engine["speed_rpm"][-1]})
+        order = np.argsort(curve["speed_rpm"])
+        gear = np.interp(speeds, np.asarray(curve["speed_rpm"])[order], np.asarray(curve["full_load_torque_nm"])[order])
+        own = np.interp(speeds, engine["speed_rpm"], engine["full_load_torque_nm"])
+        label = f"{files.file_name(job.files['gearbox'])}: Body.Gears[{i + 1}].FullLoadCurve"
+        if np.any(gear < own - 1e-9):
+            at = int(np.argmax(own - gear))
+            files.fail(label, f"limits the engine's torque in gear {i + 1} ({gear[at]:g} Nm at {speeds[at]:g} rpm, the engine "
+                              f"gives {own[at]:g} Nm): a gear's own full-load curve is not simulated by HES")
+        notes.append(f"{label}: at or above the engine's full load everywhere, so it changes nothing")
+
+
 def _gears(job, notes) -> list:
     declaration = bool(job.gearbox.get("SavedInDeclMode", True))
+    _check_gear_full_loads(job, notes)
     gears = []
     for i, (r, m) in enumerate(zip(job.gear_ratios, job.gear_loss_maps)):
         gear = {"ratio": float(r), **_loss_map(m, f"gear {i + 1} loss map", notes)}

@@ -329,3 +329,31 @@ def test_a_gear_full_load_curve_above_the_engines_changes_nothing(tmp_path):
     for a, b in zip(base, same):
         assert {k: v for k, v in b.vehicle.items() if k != "source"} == {k: v for k, v in a.vehicle.items() if k != "source"}
         assert any("Gears[3].FullLoadCurve: at or above the engine's full load" in n for n in b.vehicle["source"]["import_notes"])
+
+
+# ------------------------------------------------------------------ engineering cycles HES refuses, by file line
+
+def engineering_with_cycle(folder, text):
+    job = engineering_40t(folder, cycle="c.vdri")
+    (folder / "c.vdri").write_text(text, encoding="utf-8")
+    return job
+
+
+TIME_ROWS = "".join(f"{t},{min(1.5 * t, 50):g},0\n" for t in range(0, 61))
+
+
+@pytest.mark.parametrize("text, field, reason", [
+    # an imposed engine speed was ignored without a word
+    ("<t>,<v>,<grad>,<n>\n" + TIME_ROWS.replace(",0\n", ",0,1200\n"), "c.vdri: column n",
+     "an engine speed imposed by the cycle is not simulated by HES on a time-based cycle"),
+    # the core's messages named "cycle.gear" and its own data row; now the file, its line, its column
+    ("<t>,<v>,<grad>,<gear>\n" + TIME_ROWS.replace(",0\n", ",0,15\n"), "c.vdri: row 2, column gear",
+     "gear 15 exceeds the gearbox's 12 gears"),
+    ("# comment\n<s>,<v>,<grad>,<stop>,<Padd>\n0,0,0,2,0\n100,50,0,0,1\n3000,0,0,2,0\n", "c.vdri: row 4, column Padd",
+     "extra auxiliary power per row is not modelled yet (only 0 is accepted)"),
+    ("<s>,<v>,<grad>,<stop>\n0,0,0,2\n100,50,0,0\n50,50,0,0\n3000,0,0,2\n", "c.vdri: row 4, column s", "must increase strictly"),
+])
+def test_engineering_cycle_errors_name_the_file_line_and_column(text, field, reason, tmp_path, capsys):
+    job = engineering_with_cycle(tmp_path / "e", text)
+    err = one_line_exit_2(["vecto", "run", job, "--out", tmp_path / "o", "--shift-strategy", "hes"], capsys)
+    assert err == f"hes: error: {field}: {reason}"

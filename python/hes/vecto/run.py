@@ -439,7 +439,35 @@ def _time_cycle(path: Path) -> dict:
     for key in ("Padd", "vair_res", "vair_beta") + tuple(k for k in cycle if k.casefold().startswith("aux_")):
         if key in cycle and np.any(np.asarray(cycle[key]) != 0):
             files.fail(f"{files.file_name(path)}: column {key}", "not simulated on a time-based cycle by HES")
+    # An imposed engine speed (n) or engine-only columns (Me, Pe) would be ignored: refused.
+    for key, what in (("n", "an engine speed imposed by the cycle"), ("Me", "an engine-only torque column"),
+                      ("Pe", "an engine-only power column")):
+        if key in cycle:
+            files.fail(f"{files.file_name(path)}: column {key}", f"{what} is not simulated by HES on a time-based cycle")
     return out
+
+
+def _cycle_error(path: Path, e) -> None:
+    """A cycle error of the core (field 'cycle.gear' or '<path>.Padd', reason '..., row N' with N
+    the data row) as this module's messages are: the file's name, its column, the file line."""
+    columns = {"time_s": "t", "speed_kmh": "v", "grade_percent": "grad", "gear": "gear"}
+    field_name = e.field
+    if field_name.startswith(str(path)):
+        column = field_name[len(str(path)):].lstrip(".")
+    elif field_name.startswith("cycle."):
+        column = columns.get(field_name[len("cycle."):], field_name[len("cycle."):])
+    else:
+        raise e
+    reason, where = e.reason, f"column {column}"
+    head, sep, row = reason.rpartition(", row ")
+    if sep and row.isdigit():
+        try:
+            lines = files.read_table(path).lines
+            if 1 <= int(row) <= len(lines):
+                reason, where = head, f"row {lines[int(row) - 1]}, column {column}"
+        except _core.InputError:
+            pass
+    files.fail(f"{files.file_name(path)}: {where}", reason)
 
 
 def _load_cycle(run: PlannedRun):
@@ -448,7 +476,10 @@ def _load_cycle(run: PlannedRun):
 
         if not hasattr(vecto, "mission_cycle"):
             files.fail(files.file_name(run.cycle_path), "a distance-based cycle needs VECTO's driver, which this build of hes lacks")
-        return vecto.mission_cycle(run.cycle_path)
+        try:
+            return vecto.mission_cycle(run.cycle_path)
+        except _core.InputError as e:
+            _cycle_error(run.cycle_path, e)
     return _time_cycle(run.cycle_path)
 
 
@@ -538,6 +569,8 @@ def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=No
             result, error = _simulate(run, cycles[run.cycle_path], shift_strategy, record_steps), None
         except _core.InputError as e:
             if not e.reason.startswith(_RUN_FAILURES):  # inputs were checked before: this is bad input
+                if e.field.startswith("cycle."):  # a time cycle the core refuses with this vehicle (a gear)
+                    _cycle_error(run.cycle_path, e)
                 raise
             # The run could not be driven to the cycle's end (the inputs are valid): this run aborts, as
             # in VECTO's Status column, and the others go on.

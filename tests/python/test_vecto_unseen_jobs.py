@@ -357,3 +357,21 @@ def test_engineering_cycle_errors_name_the_file_line_and_column(text, field, rea
     job = engineering_with_cycle(tmp_path / "e", text)
     err = one_line_exit_2(["vecto", "run", job, "--out", tmp_path / "o", "--shift-strategy", "hes"], capsys)
     assert err == f"hes: error: {field}: {reason}"
+
+
+def test_an_unknown_vehicle_category_lists_vectos(tmp_path, capsys):
+    job = job_40t(tmp_path / "j", vehicle=lambda b: b.update(VehCat="Truck"))
+    err = one_line_exit_2(["vecto", "run", job, "--declaration", DECLARATION, "--out", tmp_path / "o"], capsys)
+    assert err == (f"hes: error: {STEM_40T}.vveh: Body.VehCat: unsupported category 'Truck' "
+                   f"(VECTO's are RigidTruck, Tractor, CityBus, InterurbanBus, Coach)")
+
+
+def test_importing_an_engineering_job_says_it_takes_the_declaration_rules(tmp_path):
+    # hes vecto import (and compare on VECTO's traces) build the declaration missions; for a job saved in
+    # engineering mode that is now written into every vehicle's import notes instead of left unsaid.
+    runs = hes.vecto.load_job(engineering_40t(tmp_path / "e"), DECLARATION)
+    assert len(runs) == 6
+    assert all(any("saved in engineering mode (SavedInDeclMode false); imported by the declaration rules" in n
+                   for n in r.vehicle["source"]["import_notes"]) for r in runs)
+    # the declaration loading, not the job's own 12000 kg
+    assert [round(r.payload_kg) for r in runs[:3]] == [0, 19300, 25400]

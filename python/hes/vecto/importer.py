@@ -110,7 +110,8 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
     veh, eng = job.vehicle, job.engine
     category = veh["VehCat"]
     if category not in CATEGORIES:
-        files.fail(f"{files.file_name(job.files['vehicle'])}: Body.VehCat", f"unsupported category {category!r}")
+        files.fail(f"{files.file_name(job.files['vehicle'])}: Body.VehCat", f"unsupported category {files.show(category)} "
+                                                                      f"(VECTO's are {', '.join(CATEGORIES)})")
     axle_config = veh["AxleConfig"]
     axles = axle_config["Axles"]
     gvw_kg = float(veh["MassMax"]) * 1000.0
@@ -126,6 +127,11 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
         files.json_value(veh, "CdA2", job.files["vehicle"], "Body")
     model_name = eng.get("ModelName") if isinstance(eng.get("ModelName"), str) and eng.get("ModelName").strip() else None
 
+    mode_notes = []
+    if job.job.get("SavedInDeclMode") is False:  # VECTO too runs such a job in declaration mode when asked
+        mode_notes.append(f"{files.file_name(job.path)}: saved in engineering mode (SavedInDeclMode false); imported by "
+                          f"the declaration rules (segment, loadings, declaration rdyn and aux); hes vecto run runs its "
+                          f"own cycles and loading")
     runs = []
     for mission in segment.missions:
         trailer_axles = mission.trailer_axle_count
@@ -156,7 +162,7 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
         aux = tables.aux_power_w(segment.hdv_class, mission, technologies)
         for loading in LOADINGS:
             payload = loadings[loading]
-            notes: list = []
+            notes: list = list(mode_notes)
             if len(axles) > needed:
                 notes.append(f"Body.AxleConfig.Axles: {len(axles) - needed} axle(s) beyond the {needed} of HDV class "
                              f"{segment.hdv_class} ({axle_config['Type']}) not used, as VECTO 3.0.1 does")

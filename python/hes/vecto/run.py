@@ -242,7 +242,8 @@ def _engineering_vehicle(job, job_path) -> tuple:
     vpath, epath, gpath = job.files["vehicle"], job.files["engine"], job.files["gearbox"]
     category = veh["VehCat"]
     if category not in importer.CATEGORIES:
-        files.fail(f"{files.file_name(vpath)}: Body.VehCat", f"unsupported category {files.show(category)}")
+        files.fail(f"{files.file_name(vpath)}: Body.VehCat", f"unsupported category {files.show(category)} "
+                                                              f"(VECTO's are {', '.join(importer.CATEGORIES)})")
     curb = _number(veh, "CurbWeight", vpath, "Body", minimum=0)
     extra = _number(veh, "CurbWeightExtra", vpath, "Body", minimum=0, default=0.0)
     loading = _number(veh, "Loading", vpath, "Body", minimum=0, default=0.0)

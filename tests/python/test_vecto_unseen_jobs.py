@@ -375,3 +375,23 @@ def test_importing_an_engineering_job_says_it_takes_the_declaration_rules(tmp_pa
                    for n in r.vehicle["source"]["import_notes"]) for r in runs)
     # the declaration loading, not the job's own 12000 kg
     assert [round(r.payload_kg) for r in runs[:3]] == [0, 19300, 25400]
+
+
+def test_missions_compare_of_an_engineering_job_on_its_own_cycle(tmp_path):
+    # A VECTO 3.0.1 engineering run's summary row (written here: the job's cycle and loading): matched
+    # by the cycle's file name and the .vveh's Loading, CO2 on 3.0.1's basis; no note about a
+    # segment's WHTC weights, which an engineering job does not have.
+    job = engineering_40t(tmp_path / "e")
+    res = tmp_path / "res"
+    res.mkdir()
+    (res / f"{STEM_40T}.vsum").write_text(
+        "Job [-],Input File [-],Cycle [-],Status,time [s],distance [km],speed [km/h],FC-Map [g/km],FC-Final [g/km],"
+        "CO2 [g/km],Loading [kg],Eair [kWh]\n"
+        f"0-0,{STEM_40T}.vecto,RD copy.vdri,Success,1560.0,25.836,59.6,283.0,283.5,894.28,12000.0,13.0\n", encoding="utf-8")
+    c = mission_compare.compare_missions(job, res)
+    assert c.vecto_version == "3.0.1" and [r.run for r in c.runs] == ["RD_copy"] and c.runs[0].loading_kg == 12000
+    ours = c.runs[0].ours
+    assert ours["distance_km"] == pytest.approx(25.836, abs=1e-6)
+    assert ours["co2_g_per_km"] == pytest.approx(3.16 * ours["fc_map_g_per_km"], rel=1e-9)
+    assert c.runs[0].difference_percent("co2_g_per_km") == pytest.approx(100 * (ours["co2_g_per_km"] / 894.28 - 1))
+    assert "segment's last mission" not in c.table()

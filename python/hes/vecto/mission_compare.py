@@ -122,7 +122,8 @@ class MissionComparison:
                     continue
                 lines.append(f"{label}: mean absolute difference {self.mean_absolute_error_percent(metric):.3f} %, "
                              f"max {self.max_absolute_error_percent(metric):.3f} %")
-            if self.vecto_version == "3.0.1":
+            declaration = self.job_run is None or self.job_run.plan.mode == "declaration"
+            if self.vecto_version == "3.0.1" and declaration:  # an engineering job has no mission weights
                 lines.append("(3.0.1's FC-Final carries the WHTC factor of the segment's last mission with urban and rural "
                              "swapped, for every run (notes 4.9); ours the run's own mission weights.)")
         for w in self.warnings():

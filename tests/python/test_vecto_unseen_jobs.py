@@ -395,3 +395,23 @@ def test_missions_compare_of_an_engineering_job_on_its_own_cycle(tmp_path):
     assert ours["co2_g_per_km"] == pytest.approx(3.16 * ours["fc_map_g_per_km"], rel=1e-9)
     assert c.runs[0].difference_percent("co2_g_per_km") == pytest.approx(100 * (ours["co2_g_per_km"] / 894.28 - 1))
     assert "segment's last mission" not in c.table()
+
+
+def test_vmod_of_another_gearbox_names_its_row(tmp_path, capsys):
+    # VECTO's Regional Delivery empty trace with gear 13 on its 101st data row (file line 102), compared
+    # with the 12-speed job: named by the .vmod line (the core's message named its own sample, one off).
+    res = tmp_path / "res"
+    res.mkdir()
+    lines = (RESULTS_40T_301 / f"{STEM_40T}.vsum").read_text(encoding="utf-8-sig").splitlines()
+    (res / f"{STEM_40T}.vsum").write_text("\n".join(lines[:2]) + "\n", encoding="utf-8")
+    name = f"{STEM_40T}_RegionalDeliveryEmptyLoading.vmod"
+    vmod = (RESULTS_40T_301 / name).read_text(encoding="utf-8-sig").splitlines()
+    gear = [c.strip() for c in vmod[0].split(",")].index("Gear [-]")
+    row = vmod[101].split(",")
+    row[gear] = "13"
+    vmod[101] = ",".join(row)
+    (res / name).write_text("\n".join(vmod) + "\n", encoding="utf-8")
+    err = one_line_exit_2(["vecto", "compare", VECTO / "40t-long-haul-truck" / f"{STEM_40T}.vecto", res, "--declaration",
+                           DECLARATION, "--no-plots"], capsys)
+    assert err == (f"hes: error: {name}: row 102, column Gear: gear 13, but the job's gearbox has 12 gears "
+                   f"(results of another gearbox?)")

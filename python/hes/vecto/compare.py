@@ -486,7 +486,15 @@ def compare(job_path, results_dir, declaration_dir=None, configurations=None, *,
             excluded.append({**label, "reason": f"no .vmod for {run.mission} {run.loading} loading"})
             continue
         frame = files.read_vmod(vmod_path)
-        todo.append((row, run, vmod_path, frame, cycle_from_vmod(frame, vmod_path)))
+        cycle = cycle_from_vmod(frame, vmod_path)
+        # A gear the job's box does not have: VECTO's results of another gearbox (named by its file line).
+        gears, count = _column(frame, "Gear", vmod_path), len(run.vehicle["gearbox"]["gears"])
+        bad = np.flatnonzero(gears > count)
+        if bad.size:
+            lines = frame.attrs.get("lines") or list(range(2, len(frame) + 2))
+            files.fail(f"{files.file_name(vmod_path)}: row {lines[bad[0]]}, column Gear",
+                       f"gear {gears[bad[0]]:g}, but the job's gearbox has {count} gears (results of another gearbox?)")
+        todo.append((row, run, vmod_path, frame, cycle))
     if not todo:
         first = f"{len(excluded)} excluded, the first {excluded[0]['cycle']} {excluded[0]['loading_kg']} kg: " \
                 f"{excluded[0]['reason']}" if excluded else "the .vsum has no rows"

@@ -415,3 +415,25 @@ def test_vmod_of_another_gearbox_names_its_row(tmp_path, capsys):
                            DECLARATION, "--no-plots"], capsys)
     assert err == (f"hes: error: {name}: row 102, column Gear: gear 13, but the job's gearbox has 12 gears "
                    f"(results of another gearbox?)")
+
+
+# ------------------------------------------------------------------ PT1 in declaration mode
+
+def test_declaration_pt1_is_the_tables_not_the_vfld_column(tmp_path):
+    # 3.0.1 ignores the .vfld's PT1 column in declaration mode and takes PT1.csv (notes 1.5); the
+    # importer took the column (0.6 s everywhere in both examples), and a .vfld without one gave a
+    # vehicle without PT1 (stationary full load for the early upshift). Now both give the table.
+    job = job_40t(tmp_path / "a")
+    vfld = tmp_path / "a" / f"{STEM_40T}.vfld"
+    base = hes.vecto.load_job(job, DECLARATION)[0].vehicle["engine"]["full_load_curve"]
+    lines = vfld.read_text(encoding="utf-8-sig").splitlines()
+    vfld.write_text("\n".join(",".join(line.split(",")[:3]) for line in lines) + "\n", encoding="utf-8")
+    three_columns = hes.vecto.load_job(job, DECLARATION)[0].vehicle["engine"]["full_load_curve"]
+    assert three_columns == base
+    # PT1.csv at the curve's own speeds (560 ... 2100 rpm, the .vfld's points unchanged), linear in between.
+    original = files.read_vfld(VECTO / "40t-long-haul-truck" / f"{STEM_40T}.vfld")
+    assert base["speed_rpm"] == original["speed_rpm"] and base["full_load_torque_nm"] == original["full_load_torque_nm"]
+    curve = dict(zip((round(n) for n in base["speed_rpm"]), base["pt1_s"]))
+    for n, tau in ((800, 0.47), (1000, 0.58), (1200, 0.53), (1400, 0.46), (1800, 0.2), (2000, 0.11), (2100, 0.11)):
+        assert curve[n] == pytest.approx(tau, abs=1e-9)
+    assert curve[560] == pytest.approx(0.47 * (560 - 400) / 400) and curve[1600] == pytest.approx(0.43 - 0.21 * 100 / 250)

@@ -127,6 +127,7 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
         files.json_value(veh, "CdA2", job.files["vehicle"], "Body")
     model_name = eng.get("ModelName") if isinstance(eng.get("ModelName"), str) and eng.get("ModelName").strip() else None
 
+    full_load = _declaration_full_load(job.full_load, tables.pt1())
     mode_notes = []
     if job.job.get("SavedInDeclMode") is False:  # VECTO too runs such a job in declaration mode when asked
         mode_notes.append(f"{files.file_name(job.path)}: saved in engineering mode (SavedInDeclMode false); imported by "
@@ -192,9 +193,7 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
                     "displacement_cm3": float(eng["Displacement"]),
                     "idle_speed_rpm": float(eng["IdlingSpeed"]),
                     "inertia_kgm2": inertia,
-                    "full_load_curve": {k: [float(x) for x in job.full_load[k]]
-                                        for k in ("speed_rpm", "full_load_torque_nm", "drag_torque_nm", "pt1_s")
-                                        if k in job.full_load},
+                    "full_load_curve": full_load,
                     "fuel_map": _rows(job.fuel_map, "speed_rpm", "torque_nm", "fuel_g_per_h"),
                     "whtc_correction": {"urban": float(eng["WHTC-Urban"]), "rural": float(eng["WHTC-Rural"]),
                                         "motorway": float(eng["WHTC-Motorway"])},
@@ -217,6 +216,19 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
             runs.append(ImportedRun(mission.name, loading, payload, vehicle, tuple(tables.whtc_weights(mission)),
                                     mission.cycle_path, segment.hdv_class, sources))
     return runs
+
+
+def _declaration_full_load(curve: dict, pt1: dict) -> dict:
+    """The engine's full-load and drag curve with the PT1 time constants 3.0.1 uses in declaration
+    mode: the declaration PT1.csv, not the .vfld's 4th column (notes 1.5), taken at the curve's own
+    speeds (the native format has one PT1 value per curve point; adding the table's speeds as
+    points would move the curve's interpolation by rounding). Exact at the table's speeds the curve
+    has; between them linear (the 40 t's curve lacks 1500 and 1750 rpm: 0.403 s at 1500 rpm where
+    the table gives 0.43). Outside the table its end values hold
+    (it is flat above 2000 rpm; engines idle above its first speed, 400 rpm)."""
+    out = {key: [float(x) for x in curve[key]] for key in ("speed_rpm", "full_load_torque_nm", "drag_torque_nm")}
+    out["pt1_s"] = np.interp(out["speed_rpm"], pt1["speed_rpm"], pt1["pt1_s"]).tolist()
+    return out
 
 
 def _shift_strategy_fields(job) -> dict:

@@ -437,3 +437,24 @@ def test_declaration_pt1_is_the_tables_not_the_vfld_column(tmp_path):
     for n, tau in ((800, 0.47), (1000, 0.58), (1200, 0.53), (1400, 0.46), (1800, 0.2), (2000, 0.11), (2100, 0.11)):
         assert curve[n] == pytest.approx(tau, abs=1e-9)
     assert curve[560] == pytest.approx(0.47 * (560 - 400) / 400) and curve[1600] == pytest.approx(0.43 - 0.21 * 100 / 250)
+
+
+def test_engineering_shift_polygons_run_and_a_bad_one_names_its_file(tmp_path, capsys):
+    def gearbox(b):
+        for gear in b["Gears"][1:]:
+            gear["ShiftPolygon"] = "polys\\shift.vgbs"
+
+    job = engineering_40t(tmp_path / "e", gearbox=gearbox)
+    (tmp_path / "e" / "polys").mkdir()
+    polygon = tmp_path / "e" / "polys" / "shift.vgbs"
+    polygon.write_text("engine torque [Nm],downshift rpm [1/min],upshift rpm [1/min]\n-200,700,1300\n0,700,1300\n"
+                       "1000,800,1400\n2500,1000,1600\n", encoding="utf-8")
+    plan = vrun.plan_job(job)
+    assert plan.runs[0].vehicle["gearbox"]["gears"][0]["shift_polygon"]["upshift_rpm"] == [1300, 1300, 1400, 1600]
+    done = vrun.run_job(job, record_steps=False).summary.iloc[0]
+    assert done["status"] == "Success" and done["distance_km"] == pytest.approx(25.836, abs=1e-6)
+    # A downshift line above the upshift line: named by the .vgbs and its column (it named the .vgbx's gear).
+    polygon.write_text("engine torque [Nm],downshift rpm [1/min],upshift rpm [1/min]\n-200,1400,1300\n2500,1500,1600\n",
+                       encoding="utf-8")
+    err = one_line_exit_2(["vecto", "run", job, "--out", tmp_path / "o"], capsys)
+    assert err.startswith("hes: error: shift.vgbs: column downshift rpm: must be positive and below upshift_rpm")

@@ -320,6 +320,10 @@ def _vecto_field(native: str, job) -> str:
         i = int(native[len("gearbox.gears["):].split("]")[0]) if native[len("gearbox.gears["):].split("]")[0].isdigit() else None
         if i is not None and ".loss_map" in native and f"gear {i + 1} loss map" in job.files:
             return name(f"gear {i + 1} loss map")
+        if i is not None and ".shift_polygon" in native and f"gear {i + 1} shift polygon" in job.files:
+            columns = {"engine_torque_nm": "engine torque", "downshift_rpm": "downshift rpm", "upshift_rpm": "upshift rpm"}
+            column = columns.get(native.rsplit(".", 1)[-1])
+            return name(f"gear {i + 1} shift polygon") + (f": column {column}" if column else "")
         if i is not None:
             return name("gearbox", f"Body.Gears[{i + 1}]")
     if native.startswith("final_drive.loss_map") and "axle loss map" in job.files:

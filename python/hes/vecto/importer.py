@@ -9,12 +9,16 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .. import _core
 from . import declaration as decl
 from . import files
 
 CATEGORIES = {"RigidTruck": "rigid_truck", "Tractor": "tractor", "CityBus": "bus", "InterurbanBus": "bus", "Coach": "bus"}
 LOADINGS = ("empty", "reference", "full")
+# GearboxType values VECTO 3.0.x writes (AT in 2.2's files); HES simulates MT and AMT.
+VECTO_GEARBOX_TYPES = ("MT", "AMT", "AT", "ATSerial", "ATPowerSplit", "Custom")
 
 
 @dataclass
@@ -106,7 +110,8 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
     veh, eng = job.vehicle, job.engine
     category = veh["VehCat"]
     if category not in CATEGORIES:
-        files.fail(f"{files.file_name(job.files['vehicle'])}: Body.VehCat", f"unsupported category {category!r}")
+        files.fail(f"{files.file_name(job.files['vehicle'])}: Body.VehCat", f"unsupported category {files.show(category)} "
+                                                                      f"(VECTO's are {', '.join(CATEGORIES)})")
     axle_config = veh["AxleConfig"]
     axles = axle_config["Axles"]
     gvw_kg = float(veh["MassMax"]) * 1000.0
@@ -122,12 +127,27 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
         files.json_value(veh, "CdA2", job.files["vehicle"], "Body")
     model_name = eng.get("ModelName") if isinstance(eng.get("ModelName"), str) and eng.get("ModelName").strip() else None
 
+    full_load = _declaration_full_load(job.full_load, tables.pt1())
+    mode_notes = []
+    if job.job.get("SavedInDeclMode") is False:  # VECTO too runs such a job in declaration mode when asked
+        mode_notes.append(f"{files.file_name(job.path)}: saved in engineering mode (SavedInDeclMode false); imported by "
+                          f"the declaration rules (segment, loadings, declaration rdyn and aux); hes vecto run runs its "
+                          f"own cycles and loading")
     runs = []
     for mission in segment.missions:
         trailer_axles = mission.trailer_axle_count
-        wheels_inertia = tables.reduced_mass_kg(axles, rdyn_m, trailer_axles) * rdyn_m * rdyn_m
+        # As 3.0.1 (DeclarationDataAdapter.CreateVehicleData): fewer axles than the segment's load
+        # shares is an error; axles beyond them are not part of the vehicle (rolling resistance and
+        # wheel inertia alike).
+        needed = len(mission.truck_axle_shares)
+        if len(axles) < needed:
+            files.fail(f"{files.file_name(job.files['vehicle'])}: Body.AxleConfig.Axles",
+                       f"{len(axles)} axles given, HDV class {segment.hdv_class} ({axle_config['Type']}) needs {needed} "
+                       f"(one per axle load share of the segment table)")
+        used_axles = axles[:needed]
+        wheels_inertia = tables.reduced_mass_kg(used_axles, rdyn_m, trailer_axles) * rdyn_m * rdyn_m
         axle_list = [{"rrc_iso": float(a["RRCISO"]), "fz_iso_n": float(a["FzISO"]), "tyres": 4 if a["TwinTyres"] else 2,
-                      "load_share": float(s)} for a, s in zip(axles, mission.truck_axle_shares)]
+                      "load_share": float(s)} for a, s in zip(used_axles, mission.truck_axle_shares)]
         if trailer_axles:
             share = mission.trailer_axle_share / trailer_axles
             axle_list += [{"rrc_iso": decl.TRAILER_RRC, "fz_iso_n": decl.TRAILER_FZ_ISO_N, "tyres": 2, "load_share": share}
@@ -143,7 +163,10 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
         aux = tables.aux_power_w(segment.hdv_class, mission, technologies)
         for loading in LOADINGS:
             payload = loadings[loading]
-            notes: list = []
+            notes: list = list(mode_notes)
+            if len(axles) > needed:
+                notes.append(f"Body.AxleConfig.Axles: {len(axles) - needed} axle(s) beyond the {needed} of HDV class "
+                             f"{segment.hdv_class} ({axle_config['Type']}) not used, as VECTO 3.0.1 does")
             vehicle = {
                 "format": "hes-vehicle",
                 "format_version": 1,
@@ -170,9 +193,7 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
                     "displacement_cm3": float(eng["Displacement"]),
                     "idle_speed_rpm": float(eng["IdlingSpeed"]),
                     "inertia_kgm2": inertia,
-                    "full_load_curve": {k: [float(x) for x in job.full_load[k]]
-                                        for k in ("speed_rpm", "full_load_torque_nm", "drag_torque_nm", "pt1_s")
-                                        if k in job.full_load},
+                    "full_load_curve": full_load,
                     "fuel_map": _rows(job.fuel_map, "speed_rpm", "torque_nm", "fuel_g_per_h"),
                     "whtc_correction": {"urban": float(eng["WHTC-Urban"]), "rural": float(eng["WHTC-Rural"]),
                                         "motorway": float(eng["WHTC-Motorway"])},
@@ -197,6 +218,19 @@ def _runs(job, job_path, tables) -> list[ImportedRun]:
     return runs
 
 
+def _declaration_full_load(curve: dict, pt1: dict) -> dict:
+    """The engine's full-load and drag curve with the PT1 time constants 3.0.1 uses in declaration
+    mode: the declaration PT1.csv, not the .vfld's 4th column (notes 1.5), taken at the curve's own
+    speeds (the native format has one PT1 value per curve point; adding the table's speeds as
+    points would move the curve's interpolation by rounding). Exact at the table's speeds the curve
+    has; between them linear (the 40 t's curve lacks 1500 and 1750 rpm: 0.403 s at 1500 rpm where
+    the table gives 0.43). Outside the table its end values hold
+    (it is flat above 2000 rpm; engines idle above its first speed, 400 rpm)."""
+    out = {key: [float(x) for x in curve[key]] for key in ("speed_rpm", "full_load_torque_nm", "drag_torque_nm")}
+    out["pt1_s"] = np.interp(out["speed_rpm"], pt1["speed_rpm"], pt1["pt1_s"]).tolist()
+    return out
+
+
 def _shift_strategy_fields(job) -> dict:
     """What VECTO's shift strategy needs from the .vgbx (notes 5.1): the box type; in declaration
     mode its fixed traction interruption (MT 2 s, AMT 1 s) and early upshift (AMT only), in
@@ -205,7 +239,12 @@ def _shift_strategy_fields(job) -> dict:
     gbx, path = job.gearbox, job.files["gearbox"]
     kind = files.json_value(gbx, "GearboxType", path, "Body", "string", default="AMT")
     if kind not in ("MT", "AMT"):
-        files.fail(f"{files.file_name(path)}: Body.GearboxType", f"must be MT or AMT, got {kind[:20]!r}")
+        known = kind in VECTO_GEARBOX_TYPES
+        files.fail(f"{files.file_name(path)}: Body.GearboxType",
+                   f"{files.show(kind, 20)} is " + ("a VECTO gearbox type HES does not simulate (torque-converter "
+                                                     "automatics and custom boxes); HES simulates MT and AMT" if known else
+                                                     f"not a VECTO gearbox type ({', '.join(VECTO_GEARBOX_TYPES)}); "
+                                                     f"HES simulates MT and AMT"))
     declaration = bool(gbx.get("SavedInDeclMode", True))
     fields = {"type": kind.lower()}
     if declaration:
@@ -217,8 +256,31 @@ def _shift_strategy_fields(job) -> dict:
     return fields
 
 
+def _check_gear_full_loads(job, notes) -> None:
+    """A gear's own full-load curve (.vgbx Gears[i].FullLoadCurve) limits the engine's torque in
+    that gear and shapes its shift polygons (3.0.1 takes the point-wise minimum, notes 5.2). HES
+    has no per-gear limit: a curve at or above the engine's over the engine's speeds changes
+    nothing and is noted; one below it anywhere is refused, never ignored."""
+    engine = job.full_load
+    for i, curve in enumerate(job.gear_full_loads):
+        if curve is None:
+            continue
+        speeds = sorted(set(engine["speed_rpm"]) | {n for n in curve["speed_rpm"]
+                                                    if engine["speed_rpm"][0] <= n <= engine["speed_rpm"][-1]})
+        order = np.argsort(curve["speed_rpm"])
+        gear = np.interp(speeds, np.asarray(curve["speed_rpm"])[order], np.asarray(curve["full_load_torque_nm"])[order])
+        own = np.interp(speeds, engine["speed_rpm"], engine["full_load_torque_nm"])
+        label = f"{files.file_name(job.files['gearbox'])}: Body.Gears[{i + 1}].FullLoadCurve"
+        if np.any(gear < own - 1e-9):
+            at = int(np.argmax(own - gear))
+            files.fail(label, f"limits the engine's torque in gear {i + 1} ({gear[at]:g} Nm at {speeds[at]:g} rpm, the engine "
+                              f"gives {own[at]:g} Nm): a gear's own full-load curve is not simulated by HES")
+        notes.append(f"{label}: at or above the engine's full load everywhere, so it changes nothing")
+
+
 def _gears(job, notes) -> list:
     declaration = bool(job.gearbox.get("SavedInDeclMode", True))
+    _check_gear_full_loads(job, notes)
     gears = []
     for i, (r, m) in enumerate(zip(job.gear_ratios, job.gear_loss_maps)):
         gear = {"ratio": float(r), **_loss_map(m, f"gear {i + 1} loss map", notes)}
@@ -258,6 +320,10 @@ def _vecto_field(native: str, job) -> str:
         i = int(native[len("gearbox.gears["):].split("]")[0]) if native[len("gearbox.gears["):].split("]")[0].isdigit() else None
         if i is not None and ".loss_map" in native and f"gear {i + 1} loss map" in job.files:
             return name(f"gear {i + 1} loss map")
+        if i is not None and ".shift_polygon" in native and f"gear {i + 1} shift polygon" in job.files:
+            columns = {"engine_torque_nm": "engine torque", "downshift_rpm": "downshift rpm", "upshift_rpm": "upshift rpm"}
+            column = columns.get(native.rsplit(".", 1)[-1])
+            return name(f"gear {i + 1} shift polygon") + (f": column {column}" if column else "")
         if i is not None:
             return name("gearbox", f"Body.Gears[{i + 1}]")
     if native.startswith("final_drive.loss_map") and "axle loss map" in job.files:

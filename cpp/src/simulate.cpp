@@ -86,11 +86,12 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         accumulate(phase >= 0 ? res.phases[phase] : res.total, op, dt, step_distance, deficit, fuel_map_rate * dt,
                    fuel_rate * dt, co2_rate * dt, shifted);
         if (row) {
-            record_step(row + k, n, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase, op, fuel_map_rate,
+            record_step<false>(row + k, n, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase, op, fuel_map_rate,
                         fuel_rate, co2_rate, deficit);
         }
         v = v1;
     }
+    if (row) record_cycle_columns(row, cycle);
     auto finish = [](Summary& s) {
         s.mean_speed_kmh = s.duration_s > 0 ? s.distance_km / (s.duration_s / 3600.0) : 0.0;
     };

@@ -98,16 +98,39 @@ inline void check_cycle(const Cycle& c) {
         throw InputError("cycle", "columns differ in length");
 }
 
+// The step table's columns that are the cycle's alone (end time, step length, grade, phase):
+// a time-based loop writes them for all steps at once (record_cycle_columns), not per step.
+constexpr bool cycle_column(int id) { return id == kTime || id == kStepDuration || id == kGradePercent || id == kPhase; }
+
 // One row of the step table, from HES_STEP_COLUMNS_* (hes/fields.hpp): column c of this step
-// is at[c * stride] (the table is column-major).
+// is at[c * stride] (the table is column-major). With_cycle false: all but the cycle's columns.
+template <bool with_cycle = true>
 inline void record_step(double* at, std::size_t stride, double t1, double dt, double distance_m, double target, double v0, double v1,
                         double grade, int phase, const OperatingPoint& op, double fuel_map_rate, double fuel_rate,
                         double co2_rate, double deficit) {
-#define HES_RECORD(id, name, kind, value) at[id * stride] = value;
+#define HES_RECORD(id, name, kind, value) \
+    if (with_cycle || !cycle_column(id)) at[id * stride] = value;
     HES_STEP_COLUMNS_HEAD(HES_RECORD)
     for (int t = 0; t < kEnergyTermCount; ++t) at[(kPowerFirst + t) * stride] = op.p[t] * 1e-3;
     HES_STEP_COLUMNS_TAIL(HES_RECORD)
 #undef HES_RECORD
+}
+
+// The cycle's columns of a time-based run's table (n steps, column-major), the values
+// record_step<true> writes for them, computed column by column.
+inline void record_cycle_columns(double* table, const Cycle& cycle) {
+    const std::size_t n = cycle.steps();
+    const double* time = cycle.time_s.data();
+    const double* grade = cycle.grade.data();
+    const int* phase = cycle.phase.data();
+    double* __restrict t1 = table + kTime * n;
+    double* __restrict dt = table + kStepDuration * n;
+    double* __restrict g = table + kGradePercent * n;
+    double* __restrict ph = table + kPhase * n;
+    for (std::size_t k = 0; k < n; ++k) t1[k] = time[k + 1];
+    for (std::size_t k = 0; k < n; ++k) dt[k] = time[k + 1] - time[k];
+    for (std::size_t k = 0; k < n; ++k) g[k] = grade[k] * 100;
+    for (std::size_t k = 0; k < n; ++k) ph[k] = phase[k];
 }
 
 inline std::uint64_t bits(double x) {

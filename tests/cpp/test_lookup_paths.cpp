@@ -152,6 +152,29 @@ TEST(LookupPaths, CurveAndPairMatchTheirDefinition) {
     EXPECT_TRUE(same_bits(c(95.0, wild), curve_reference(x, y, 95.0)));
 }
 
+// A long irregular curve: the general lookups walk from the cursor a few segments, or search
+// when the point is farther (jumps across the whole curve); both give the definition's bits.
+TEST(LookupPaths, CurveWalksAndSearchesLikeItsDefinition) {
+    std::vector<double> x, y, d;
+    for (int i = 0; i < 40; ++i) {
+        x.push_back(600 + 50 * i + 17 * std::sin(i * 1.7));
+        y.push_back(800 + 400 * std::sin(i * 0.3));
+        d.push_back(-40 - 2.5 * i);
+    }
+    const hes::Curve1D c(x, y, "c"), drag(x, d, "d");
+    std::size_t cursor = 0, pair_cursor = 0;
+    auto check = [&](double q) {
+        double a = 0, b = 0;
+        c.pair_at(drag, q, pair_cursor, a, b);
+        EXPECT_TRUE(same_bits(c(q, cursor), curve_reference(x, y, q))) << q;
+        EXPECT_TRUE(same_bits(a, curve_reference(x, y, q))) << q;
+        EXPECT_TRUE(same_bits(b, curve_reference(x, d, q))) << q;
+    };
+    for (int i = 0; i < 2000; ++i) check(560 + 2080 * (0.5 + 0.5 * std::sin(i * 0.3)));  // 0-7 segments a step
+    for (int i = 0; i < 2000; ++i) check(560 + 2080 * std::fmod(i * 0.618034, 1.0));      // anywhere
+    for (double q : x) check(q), check(std::nextafter(q, 1e9)), check(std::nextafter(q, -1e9));
+}
+
 // The standstill point is solved once per run (per engine speed before and step length with the
 // VECTO step scheme): the same bits as solving it afresh each time, and its fuel rate as a
 // lookup of that point, counted outside a triangulated map per step as the lookup counts it.

@@ -29,11 +29,25 @@ Curve1D::Curve1D(std::vector<double> x, std::vector<double> y, const std::string
     segments_ = seg_.size();
 }
 
+// The segment around x (x_[0] < x < x_[n-1], or NaN): walked from the cursor's segment, a few
+// segments at most (the engine speed moves a few points of a full-load curve a step), else
+// searched. Both end on the one segment with x0 <= x < x1, the bracket find_bracket() gives.
+std::size_t Curve1D::segment_of(double x, std::size_t& cursor) const {
+    const Segment* s = seg_.data();
+    std::size_t i = cursor < segments_ ? cursor : segments_ - 1;
+    for (int walked = 0; walked < 8; ++walked) {
+        if (x < s[i].x0) --i;
+        else if (x >= s[i].x1) ++i;
+        else return cursor = i;
+    }
+    return find_bracket(x_.data(), x_.size(), x, cursor);
+}
+
 double Curve1D::lookup(double x, std::size_t& cursor) const {
     const std::size_t n = x_.size();
     if (x <= x_[0]) return y_[0];
     if (x >= x_[n - 1]) return y_[n - 1];
-    const Segment& s = seg_[find_bracket(x_.data(), n, x, cursor)];
+    const Segment& s = seg_[segment_of(x, cursor)];
     return s.y0 + (x - s.x0) / s.dx * s.dy;
 }
 
@@ -47,7 +61,7 @@ void Curve1D::pair_lookup(const Curve1D& other, double x, std::size_t& cursor, d
         y = y_[n - 1], y_other = other.y_[n - 1];
         return;
     }
-    const std::size_t i = find_bracket(x_.data(), n, x, cursor);
+    const std::size_t i = segment_of(x, cursor);
     const Segment& s = seg_[i];
     const Segment& o = other.seg_[i];
     const double w = (x - s.x0) / s.dx;

@@ -60,6 +60,7 @@ private:
     // The general lookups (out of line; the fast paths above are the common case): the end values
     // held, else the bracket found from the cursor's hint.
     double lookup(double x, std::size_t& cursor) const;
+    std::size_t segment_of(double x, std::size_t& cursor) const;
     void pair_lookup(const Curve1D& other, double x, std::size_t& cursor, double& y, double& y_other) const;
 
     std::vector<double> x_, y_;

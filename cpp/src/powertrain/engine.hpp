@@ -11,19 +11,19 @@
 
 namespace hes {
 
-inline double engine_full_load(const Engine& e, double w, Cursors& c) {
-    return w > e.max_speed * (1 + 1e-12) ? 0.0 : e.full_load_torque(w, c.full_load);
+inline double engine_full_load(const Engine& e, double w, std::size_t& cursor) {
+    return w > e.max_speed * (1 + 1e-12) ? 0.0 : e.full_load_torque(w, cursor);
 }
 
 // Full-load (0 above the maximum speed) and drag torque at w; one lookup for both where the two
-// curves share their speed points (the usual engine file).
-inline void engine_torque_limits(const EngineParams& p, double w, Cursors& c, double& full_load, double& drag) {
+// curves share their speed points (the usual engine file). `c`: the cursors of the gear engaged.
+inline void engine_torque_limits(const EngineParams& p, double w, StageCursor& c, double& full_load, double& drag) {
     const Engine& e = *p.engine;
     if (p.limits_share_axis) {
         e.full_load_torque.pair_at(e.drag_torque, w, c.full_load, full_load, drag);
         if (w > e.max_speed * (1 + 1e-12)) full_load = 0.0;
     } else {
-        full_load = engine_full_load(e, w, c);
+        full_load = engine_full_load(e, w, c.full_load);
         drag = e.drag_torque(w, c.drag);
     }
 }

@@ -45,10 +45,14 @@ struct EngineHistory {
 // A driveline stage's lookup cursors: its row maps (backward and forward: the two maps have
 // different torque columns, so one cursor would make each lookup miss the other's hint) and
 // its triangulated inverse.
+// A gear's cursors also hold the engine's full-load and drag curve cursors at that gear's engine
+// speed: the shift rules' solves in other gears would otherwise move one shared cursor far
+// away and back every step (a cursor changes no result, only where the search starts).
 struct StageCursor {
     RowMapCursor row;
     RowMapCursor row_forward;
     std::size_t tri = 0;
+    std::size_t full_load = 0, drag = 0;
 };
 
 // The run's lookup cursors, one per table (caller-owned: the tables stay immutable).

@@ -134,7 +134,7 @@ public:
         const double t_aux = p_.engine.aux_power_w / w_e;
         const double t_inertia =
             engine_inertia ? engine_inertia_torque(p_.engine, w_e, st_.history.speed, dt, cl.engine_acceleration) : 0.0;
-        engine_torque_limits(p_.engine, w_e, cur, op.full_load, op.drag);
+        engine_torque_limits(p_.engine, w_e, gb_cur, op.full_load, op.drag);
 
         double t_brake = 0;
         bool forward = false;

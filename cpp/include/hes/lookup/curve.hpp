@@ -17,7 +17,9 @@ public:
     // Checks the axis (finite, strictly increasing, >= 2 points); errors name `field`.
     Curve1D(std::vector<double> x, std::vector<double> y, const std::string& field);
 
-    double operator()(double x, std::size_t& cursor) const {
+    // Always inline: g++ otherwise calls it from the solve (the crosswind factor), 8 instructions
+    // a step more.
+    [[gnu::always_inline]] double operator()(double x, std::size_t& cursor) const {
         // Fast path: x strictly inside the cursor's segment (the usual case from one step to the
         // next), where the general lookup would find that segment and compute the same
         // expression; the spans (x1 - x0, y1 - y0) were computed when the curve was built.

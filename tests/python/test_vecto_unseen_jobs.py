@@ -458,3 +458,28 @@ def test_engineering_shift_polygons_run_and_a_bad_one_names_its_file(tmp_path, c
                        encoding="utf-8")
     err = one_line_exit_2(["vecto", "run", job, "--out", tmp_path / "o"], capsys)
     assert err.startswith("hes: error: shift.vgbs: column downshift rpm: must be positive and below upshift_rpm")
+
+
+# ------------------------------------------------------------------ a steep climb to a stop
+
+@pytest.mark.parametrize("loading_kg, grade_pct", [(12000.0, 15), (25400.0, 12), (25400.0, 15)])
+def test_a_stop_reached_short_on_a_steep_climb_is_still_reached(loading_kg, grade_pct, tmp_path):
+    # An engineering 40 t on a long climb to a stop, VECTO's strategy: the traction interruption of
+    # its upshifts out of 1st takes all the speed on the grade, and the last one stops the truck a
+    # metre short of the stop row. It drives off again and halts on the row (it was Aborted:
+    # "cannot drive off"), so the run covers the cycle and ends at rest.
+    def vehicle(b):
+        b.update(Loading=loading_kg, CurbWeightExtra=7500.0)
+        for axle, share in zip(b["AxleConfig"]["Axles"], (0.45, 0.55)):
+            axle["AxleWeightShare"] = share
+
+    path = job_40t(tmp_path / "j", vehicle=vehicle, job=lambda b: b.update(Cycles=["steep.vdri"], Aux=[]), engineering=True)
+    (tmp_path / "j" / "steep.vdri").write_text(f"<s>,<v>,<grad>,<stop>\n0,0,0,2\n100,50,{grade_pct},0\n3000,0,0,2\n")
+    out = vrun.run_job(path, shift_strategy="vecto", record_steps=True)
+    row = out.summary.iloc[0]
+    assert row["status"] == "Success", row.to_dict()
+    assert row["distance_km"] == pytest.approx(3.0, abs=1e-9)
+    steps = out.results[row["run"]].steps
+    assert steps["distance_m"].iloc[-1] == pytest.approx(3000.0, abs=1e-6)
+    assert steps["speed_kmh"].iloc[-1] == 0.0
+    assert np.isfinite(steps["co2_rate_g_per_s"]).all()

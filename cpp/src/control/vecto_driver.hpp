@@ -138,7 +138,16 @@ public:
             if (v <= vn + 1e-9) {
                 // Slowed down in time: hold the lower target until its row.
                 st.action = DriverAction::Accelerate;
-                st.v1 = accelerate(v, vn, ds);
+                if (v <= 0 && vn <= 0 && to_go > kEps) {
+                    // At rest short of the stop (a steep climb took the speed in a traction
+                    // interruption): creep on, accelerating over half the way to at most the speed
+                    // the .vacc deceleration stops from in the other half; the brake phase then
+                    // lands on the row. Holding 0 there would never reach the stop.
+                    ds = std::min(ds, 0.5 * to_go);
+                    st.v1 = accelerate(v, std::sqrt(2 * std::abs(a_.dec(0.0)) * (to_go - ds)), ds);
+                } else {
+                    st.v1 = accelerate(v, vn, ds);
+                }
             } else if (mode_coast_ && v >= kCoastEndSpeed && s < brake_start(j, v) - kMinStep) {
                 // Coast phase, until braking with the .vacc deceleration must begin.
                 const double b = brake_start(j, v);

@@ -233,23 +233,33 @@ def test_engineering_time_cycle_with_crlf_and_bom_runs_as_with_lf(tmp_path):
 
 # ------------------------------------------------------------------ a mission HES's driver cannot drive
 
-def test_municipal_utility_run_aborts_and_the_others_go_on(tmp_path, capsys):
+def test_municipal_utility_drives_its_stretches_between_stops(tmp_path):
     # A rigid 4x2 over 16 t is class 4 (Long Haul, Regional Delivery, Municipal Utility). Municipal
-    # Utility has stops whose next row is another stop: the target after them is 0 km/h. That run
-    # used to stop the whole job as bad input (exit 2); now it is one aborted run (exit 3).
+    # Utility has stops whose next row is another stop: the target between them is 0 km/h. The run
+    # was Aborted ("cannot drive off"); each such stretch is now driven off and braked onto the next
+    # stop within the .vacc limits, so the run covers the whole cycle and halts at every stop.
     job = job_40t(tmp_path / "j", vehicle=lambda b: b.update(VehCat="RigidTruck", MassMax=18.0))
     done = vrun.run_job(job, DECLARATION, missions=["RegionalDelivery", "MunicipalUtility"], loadings=["empty"],
-                        record_steps=False)
+                        record_steps=True)
     rows = done.summary.set_index("run")
     assert rows.loc["RegionalDelivery_empty", "status"] == "Success"
     assert rows.loc["RegionalDelivery_empty", "distance_km"] == pytest.approx(25.836, abs=1e-6)
-    assert rows.loc["MunicipalUtility_empty", "status"] == "Aborted"
-    assert rows.loc["MunicipalUtility_empty", "error"] == (
-        "MunicipalUtility.vdri: the vehicle cannot drive off at s = 2731.000000 m (its next row, s = 2768 m, is another "
-        "stop, so the target after this stop is 0 km/h; HES's VECTO driver does not drive off towards 0 km/h)")
-    assert cli.main(["vecto", "run", str(job), "--declaration", str(DECLARATION), "--out", str(tmp_path / "o"),
-                     "--missions", "MunicipalUtility", "--loadings", "empty", "--no-steps"]) == 3
-    assert "hes: error: run MunicipalUtility_empty aborted: MunicipalUtility.vdri" in capsys.readouterr().err
+    assert rows.loc["MunicipalUtility_empty", "status"] == "Success"
+    assert rows.loc["MunicipalUtility_empty", "distance_km"] == pytest.approx(9.962, abs=1e-6)
+    steps = done.results["MunicipalUtility_empty"].steps
+    cycle = np.loadtxt(DECLARATION / "MissionCycles" / "MunicipalUtility.vdri", delimiter=",", skiprows=1, ndmin=2)
+    stops = cycle[cycle[:, 3] > 0, 0]  # columns s, v, grad, stop
+    at_rest = steps.loc[steps["speed_kmh"] == 0.0, "distance_m"].to_numpy()
+    # The vehicle is at rest at every stop of the cycle (within the driver's landing tolerance).
+    assert all(np.min(np.abs(at_rest - s)) < 1e-6 for s in stops)
+    assert np.isfinite(steps["co2_rate_g_per_s"]).all()
+    # The HES driver on the same cycle follows its time trace, built by the same driver without a
+    # powertrain: that trace diverged there ("steps.time_s is inf", an internal error); now it
+    # covers the cycle too.
+    run = next(r for r in hes.vecto.load_job(job, DECLARATION) if r.name == "MunicipalUtility_empty")
+    trace = hes.simulate(run.vehicle, run.cycle_path, driver="trace", record_steps=False)
+    assert trace.summary["distance_km"] == pytest.approx(9.962, abs=1e-6)
+    assert np.isfinite(trace.summary["co2_g_per_km"])
 
 
 # ------------------------------------------------------------------ VECTO's summaries

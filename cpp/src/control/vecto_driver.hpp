@@ -106,6 +106,27 @@ public:
         if (s + ds > s_next - 2 * kMinStep) ds = s_next - s;
         st.target = target;
 
+        // A stretch with a 0 km/h target that ends at a stop (Municipal Utility's stops that follow
+        // stops): the cycle gives it no speed, and holding 0 would never reach the stop. Drive it at
+        // the .vacc acceleration as long as the .vacc deceleration can still stop at the row, then
+        // brake onto it (the look-ahead skips rows whose target does not change, so it would not).
+        if (mode_row_ == kNone && target <= 0 && approach(event_) <= 0 && s_next - s > kEps) {
+            const double to_go = s_next - s;
+            if (to_go <= ds + 2 * kMinStep && v > 0) {
+                ds = to_go;
+                st.v1 = 0;
+            } else {
+                if (v <= 0) ds = std::min(ds, 0.5 * to_go);
+                st.v1 = accelerate(v, std::sqrt(2 * std::abs(a_.dec(0.0)) * (to_go - ds)), ds);
+            }
+            st.action = st.v1 < v ? DriverAction::Brake : DriverAction::Accelerate;
+            st.v_max = std::max(st.v1, target);
+            st.ds = ds;
+            st.grade = segment_grade(s, ds);
+            ds_ = ds;
+            return st;
+        }
+
         // Look-ahead: the nearest start of a coasting or braking action towards a lower target.
         if (mode_row_ == kNone && v > 0) {
             const double window = std::max(kLookAheadFactor * v * v / (2 * kLacDeceleration), ds);

@@ -86,8 +86,8 @@ void run_cycle(const PreparedVehicle& pv, const Cycle& cycle, Shift& shift, Driv
         accumulate(phase >= 0 ? res.phases[phase] : res.total, op, dt, step_distance, deficit, fuel_map_rate * dt,
                    fuel_rate * dt, co2_rate * dt, shifted);
         if (row) {
-            record_step<false>(row + k, n, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase, op, fuel_map_rate,
-                        fuel_rate, co2_rate, deficit);
+            record_step<false>(row + k, n, cycle.time_s[k + 1], dt, distance_m, target, v, v1, cycle.grade[k], phase,
+                               op, fuel_map_rate, fuel_rate, co2_rate, deficit);
         }
         v = v1;
     }

@@ -103,7 +103,8 @@ inline void check_cycle(const Cycle& c) {
 constexpr bool cycle_column(int id) { return id == kTime || id == kStepDuration || id == kGradePercent || id == kPhase; }
 
 // One row of the step table, from HES_STEP_COLUMNS_* (hes/fields.hpp): column c of this step
-// is at[c * stride] (the table is column-major). With_cycle false: all but the cycle's columns.
+// is at[c * stride] (the table is column-major). With_cycle false: all but the cycle's columns
+// (record_cycle_columns writes those).
 template <bool with_cycle = true>
 inline void record_step(double* at, std::size_t stride, double t1, double dt, double distance_m, double target, double v0, double v1,
                         double grade, int phase, const OperatingPoint& op, double fuel_map_rate, double fuel_rate,
@@ -116,21 +117,28 @@ inline void record_step(double* at, std::size_t stride, double t1, double dt, do
 #undef HES_RECORD
 }
 
-// The cycle's columns of a time-based run's table (n steps, column-major), the values
-// record_step<true> writes for them, computed column by column.
+// The cycle's columns of a time-based run's table (n steps, column-major), after the loop and a
+// column at a time: each from its definition in HES_STEP_COLUMNS_HEAD, as record_step writes it.
 inline void record_cycle_columns(double* table, const Cycle& cycle) {
     const std::size_t n = cycle.steps();
     const double* time = cycle.time_s.data();
-    const double* grade = cycle.grade.data();
-    const int* phase = cycle.phase.data();
-    double* __restrict t1 = table + kTime * n;
-    double* __restrict dt = table + kStepDuration * n;
-    double* __restrict g = table + kGradePercent * n;
-    double* __restrict ph = table + kPhase * n;
-    for (std::size_t k = 0; k < n; ++k) t1[k] = time[k + 1];
-    for (std::size_t k = 0; k < n; ++k) dt[k] = time[k + 1] - time[k];
-    for (std::size_t k = 0; k < n; ++k) g[k] = grade[k] * 100;
-    for (std::size_t k = 0; k < n; ++k) ph[k] = phase[k];
+    const double* grades = cycle.grade.data();
+    const int* phases = cycle.phase.data();
+    // What the other columns' definitions name (those columns are not written here).
+    const OperatingPoint op{};
+    const double distance_m = 0, target = 0, v0 = 0, v1 = 0;
+#define HES_CYCLE_COLUMN(id, name, kind, value)                                           \
+    if (cycle_column(id)) {                                                               \
+        double* __restrict out = table + id * n;                                          \
+        for (std::size_t k = 0; k < n; ++k) {                                             \
+            const double t1 = time[k + 1], dt = time[k + 1] - time[k], grade = grades[k]; \
+            const int phase = phases[k];                                                  \
+            (void)t1, (void)dt, (void)grade, (void)phase;                                 \
+            out[k] = value;                                                               \
+        }                                                                                 \
+    }
+    HES_STEP_COLUMNS_HEAD(HES_CYCLE_COLUMN)
+#undef HES_CYCLE_COLUMN
 }
 
 inline std::uint64_t bits(double x) {

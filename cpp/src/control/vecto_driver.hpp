@@ -116,8 +116,7 @@ public:
                 ds = to_go;
                 st.v1 = 0;
             } else {
-                if (v <= 0) ds = std::min(ds, 0.5 * to_go);
-                st.v1 = accelerate(v, std::sqrt(2 * std::abs(a_.dec(0.0)) * (to_go - ds)), ds);
+                st.v1 = creep_towards_stop(v, to_go, ds);
             }
             st.action = st.v1 < v ? DriverAction::Brake : DriverAction::Accelerate;
             st.v_max = std::max(st.v1, target);
@@ -161,11 +160,9 @@ public:
                 st.action = DriverAction::Accelerate;
                 if (v <= 0 && vn <= 0 && to_go > kEps) {
                     // At rest short of the stop (a steep climb took the speed in a traction
-                    // interruption): creep on, accelerating over half the way to at most the speed
-                    // the .vacc deceleration stops from in the other half; the brake phase then
-                    // lands on the row. Holding 0 there would never reach the stop.
-                    ds = std::min(ds, 0.5 * to_go);
-                    st.v1 = accelerate(v, std::sqrt(2 * std::abs(a_.dec(0.0)) * (to_go - ds)), ds);
+                    // interruption): drive on; the brake phase then lands on the row. Holding 0
+                    // there would never reach the stop.
+                    st.v1 = creep_towards_stop(v, to_go, ds);
                 } else {
                     st.v1 = accelerate(v, vn, ds);
                 }
@@ -394,6 +391,14 @@ private:
     }
 
     // Towards `target` over ds within [dec(v), acc(v)] (notes 6.1 Accelerate).
+    // Towards a stop `to_go` ahead with no target speed on the way: the end speed of a step of
+    // (from rest, at most half the way) ds at the .vacc acceleration, up to the speed from which
+    // the .vacc deceleration still stops in what is left.
+    double creep_towards_stop(double v, double to_go, double& ds) const {
+        if (v <= 0) ds = std::min(ds, 0.5 * to_go);
+        return accelerate(v, std::sqrt(2 * std::abs(a_.dec(0.0)) * (to_go - ds)), ds);
+    }
+
     double accelerate(double v, double target, double ds) const {
         double a = (target * target - v * v) / (2 * ds);
         a = std::min(std::max(a, a_.dec(v)), a_.acc(v));

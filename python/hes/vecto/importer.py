@@ -106,12 +106,18 @@ def load_job(job_path, declaration_dir=None, *, allow_outside_refs: bool = False
         raise
 
 
-def _runs(job, job_path, tables) -> list[ImportedRun]:
-    veh, eng = job.vehicle, job.engine
+def vehicle_category(veh: dict, vehicle_path) -> str:
+    """The .vveh's VehCat, one of VECTO's categories (else one line naming them)."""
     category = veh["VehCat"]
     if category not in CATEGORIES:
-        files.fail(f"{files.file_name(job.files['vehicle'])}: Body.VehCat", f"unsupported category {files.show(category)} "
-                                                                      f"(VECTO's are {', '.join(CATEGORIES)})")
+        files.fail(f"{files.file_name(vehicle_path)}: Body.VehCat",
+                   f"unsupported category {files.show(category)} (VECTO's are {', '.join(CATEGORIES)})")
+    return category
+
+
+def _runs(job, job_path, tables) -> list[ImportedRun]:
+    veh, eng = job.vehicle, job.engine
+    category = vehicle_category(veh, job.files["vehicle"])
     axle_config = veh["AxleConfig"]
     axles = axle_config["Axles"]
     gvw_kg = float(veh["MassMax"]) * 1000.0

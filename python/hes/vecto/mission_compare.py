@@ -36,10 +36,6 @@ def _pct(ours, vecto):
     return 100.0 * (ours - vecto) / vecto if isinstance(vecto, float) and vecto != 0 and math.isfinite(ours) else math.nan
 
 
-find_vsum = files.find_vsum
-vsum_version = files.vsum_version
-
-
 @dataclass
 class MissionRunComparison:
     vecto_job: str            # the .vsum's Job [-] cell
@@ -165,13 +161,13 @@ def compare_missions(job_path, results_dir, declaration_dir=None, *, shift_strat
                      workers=None, record_steps=False) -> MissionComparison:
     """Simulates the job's missions that VECTO's .vsum has results for and compares run by run."""
     job_path, results_dir = Path(job_path), Path(results_dir)
-    vsum = find_vsum(results_dir, job_path)
+    vsum = files.find_vsum(results_dir, job_path)
     header, raw = files.read_csv_cells(vsum, comments=False)
     for column in REQUIRED:
         if column not in header:
             files.fail(files.file_name(vsum), f"no column {column!r} (a VECTO .vsum has it)")
     rows = files.read_vsum(vsum)
-    version = vsum_version(header, rows)
+    version = files.vsum_version(header, rows)
     plan = job_runs.plan_job(job_path, declaration_dir, allow_outside_refs=allow_outside_refs)
     by_mission = {}
     for r in plan.runs:

@@ -240,10 +240,7 @@ def _engineering_vehicle(job, job_path) -> tuple:
     axle shares and wheel inertias, the .veng's inertia (notes 1.3, 3.5)."""
     veh, eng, gbx = job.vehicle, job.engine, job.gearbox
     vpath, epath, gpath = job.files["vehicle"], job.files["engine"], job.files["gearbox"]
-    category = veh["VehCat"]
-    if category not in importer.CATEGORIES:
-        files.fail(f"{files.file_name(vpath)}: Body.VehCat", f"unsupported category {files.show(category)} "
-                                                              f"(VECTO's are {', '.join(importer.CATEGORIES)})")
+    category = importer.vehicle_category(veh, vpath)
     curb = _number(veh, "CurbWeight", vpath, "Body", minimum=0)
     extra = _number(veh, "CurbWeightExtra", vpath, "Body", minimum=0, default=0.0)
     loading = _number(veh, "Loading", vpath, "Body", minimum=0, default=0.0)
@@ -325,14 +322,13 @@ def _engineering_vehicle(job, job_path) -> tuple:
 def _engineering_gearbox_limits(gbx: dict, gpath: Path) -> None:
     """What an engineering-mode .vgbx may ask for that HES does not simulate: refused by field."""
     name = files.file_name(gpath)
+    reason = "a torque converter is not simulated by HES (MT or AMT gearboxes without one)"
     converter = gbx.get("TorqueConverter")
     if isinstance(converter, dict) and converter.get("Enabled") is True:
-        files.fail(f"{name}: Body.TorqueConverter.Enabled", "a torque converter is not simulated by HES (MT or AMT "
-                                                             "gearboxes without one)")
+        files.fail(f"{name}: Body.TorqueConverter.Enabled", reason)
     for i, gear in enumerate(gbx.get("Gears") or []):
         if i > 0 and isinstance(gear, dict) and gear.get("TCactive") is True:
-            files.fail(f"{name}: Body.Gears[{i}].TCactive", "a torque converter is not simulated by HES (MT or AMT "
-                                                            "gearboxes without one)")
+            files.fail(f"{name}: Body.Gears[{i}].TCactive", reason)
 
 
 # VECTO's shift strategy in HES (cpp/src/control/vecto_shift.hpp) has these .vgbx values built
@@ -529,24 +525,6 @@ def _row(plan: JobPlan, run: PlannedRun, result, error: str | None) -> dict:
 _RUN_FAILURES = ("the vehicle cannot drive off", "the vehicle does not reach the end of the cycle")
 
 
-def _stuck_reason(path: Path, reason: str) -> str:
-    """Why a run could not drive off where the cycle says why: a stop whose next row is another
-    stop leaves a target of 0 km/h to drive off towards (VECTO's MunicipalUtility has 33)."""
-    if not reason.startswith(_RUN_FAILURES[0]):
-        return ""
-    try:
-        at = float(reason.split("s = ", 1)[1].split()[0])
-        cycle = files.read_vdri(path)
-    except (ValueError, IndexError, _core.InputError):
-        return ""
-    s, v, stop = cycle.get("s", []), cycle.get("v", []), cycle.get("stop", [])
-    for i in range(len(s) - 1):
-        if abs(s[i] - at) < 1e-6 and stop[i] > 0 and v[i + 1] == 0:
-            return (f" (its next row, s = {s[i + 1]:g} m, is another stop, so the target after this stop is 0 km/h; "
-                    f"HES's VECTO driver does not drive off towards 0 km/h)")
-    return ""
-
-
 def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=None) -> JobRun:
     """Simulates every planned run on a thread pool (the core releases the GIL)."""
     # VECTO's missions run as VECTO runs them: its driver and its shift strategy, unless asked otherwise.
@@ -575,7 +553,7 @@ def execute(plan: JobPlan, *, shift_strategy=None, record_steps=True, workers=No
                 raise
             # The run could not be driven to the cycle's end (the inputs are valid): this run aborts, as
             # in VECTO's Status column, and the others go on.
-            result, error = None, f"{files.file_name(run.cycle_path)}: {e.reason}{_stuck_reason(run.cycle_path, e.reason)}"
+            result, error = None, f"{files.file_name(run.cycle_path)}: {e.reason}"
         except (_core.DivergedError, RuntimeError) as e:  # the run failed; the others go on (as VECTO's Aborted)
             result, error = None, str(e).splitlines()[0] if str(e) else type(e).__name__
         return result, error, time.perf_counter() - start

@@ -110,15 +110,6 @@ inline double full_load_margin(const OperatingPoint& q) {
     return q.feasible ? std::min(m, -1e-12) : std::max(m, 1e-12);
 }
 
-// The highest end speed in [0, v1] that `gear` delivers this step (engine inertia as it will be);
-// false (v1 and op untouched) when not even the lowest (0) does. `op_at_v1`: op already holds the
-// point at v1 in `gear` (the caller solved it), else it is solved here. The search (boundary.hpp)
-// ends on a feasible point within 1e-4 N m of full load or 1e-9 m/s of the limit: 1e-4 N m is
-// 5e-8 of a truck engine's full load and, at the 600-15,000 N m per m/s a step's end speed costs
-// at the engine, under 2e-7 m/s; 1e-9 m/s of end speed is half a nanometre over a 0.5 s step. The
-// 40-step bisection it replaces went to 2e-11 m/s of the speed in 41 solves; this takes about four.
-// `a_guess`: an acceleration the answer is likely near (the previous full-load step's in the same
-// gear, on a climb), where the search starts instead of just below v1; NaN for none.
 // What a full-load ride's search ended on: the wished end speed was deliverable as it is, a lower
 // one was found, or not even the lowest end speed is.
 enum class FullLoadRide { AtWish, Reduced, Undeliverable };
@@ -163,6 +154,15 @@ FullLoadRide highest_deliverable_speed(Solve&& solve, double lo, double& v1, Ope
     return FullLoadRide::Reduced;
 }
 
+// The highest end speed in [0, v1] that `gear` delivers this step (engine inertia as it will be);
+// false (v1 and op untouched) when not even the lowest (0) does. `op_at_v1`: op already holds the
+// point at v1 in `gear` (the caller solved it), else it is solved here. The search (boundary.hpp)
+// ends on a feasible point within 1e-4 N m of full load or 1e-9 m/s of the limit: 1e-4 N m is
+// 5e-8 of a truck engine's full load and, at the 600-15,000 N m per m/s a step's end speed costs
+// at the engine, under 2e-7 m/s; 1e-9 m/s of end speed is half a nanometre over a 0.5 s step. The
+// 40-step bisection it replaces went to 2e-11 m/s of the speed in 41 solves; this takes about four.
+// `a_guess`: an acceleration the answer is likely near (the previous full-load step's in the same
+// gear, on a climb), where the search starts instead of just below v1; NaN for none.
 inline bool reduce_speed_in_gear(Powertrain& pt, const StepInput& in, int gear, double& v1, OperatingPoint& op,
                                  bool op_at_v1 = false, double a_guess = std::numeric_limits<double>::quiet_NaN()) {
     const auto solve = [&](double x, OperatingPoint& q) { pt.solve_into(q, in.v0, x, in.dt, *in.grade, gear); };

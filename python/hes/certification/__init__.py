@@ -41,7 +41,7 @@ def _vehicle_source(vehicle: Any) -> tuple[dict, dict]:
             if not (e.reason.startswith("missing") and e.field in ("vehicle.cda_m2", "vehicle.rolling_resistance_coefficient")):
                 raise
     try:
-        data = json.loads(text.decode("utf-8"))
+        data = json.loads(text.decode("utf-8-sig"))  # a byte-order mark, as the core allows it
     except ValueError:
         _core.load_vehicle_json(text)  # the core's one-line JSON error
         raise

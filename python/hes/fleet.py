@@ -54,7 +54,7 @@ def _read_table(source, role: str, columns: tuple[str, ...], numeric: tuple[str,
     else:
         label = os.fspath(source)
         try:
-            text = _read(source, role).decode("utf-8")
+            text = _read(source, role).decode("utf-8-sig")  # a byte-order mark (Excel's "CSV UTF-8") allowed
         except UnicodeDecodeError:
             _input_error(f"{role} file", f'"{label}" is not UTF-8 text')
     rows = [r for r in csv.reader(io.StringIO(text)) if r and not r[0].lstrip().startswith("#")]

@@ -105,7 +105,7 @@ def r_squared_identity(measured, simulated) -> float | None:
 def _read_cases_file(path: str) -> tuple[list[dict], list[str], list[str]]:
     """(cases, notes, where): the raw cases, the file's notes, and per case how to name it in errors."""
     try:
-        text = _read(path, "cases").decode("utf-8")  # size-limited, FIFO-safe, as every input reader
+        text = _read(path, "cases").decode("utf-8-sig")  # size-limited, FIFO-safe, as every input reader; a BOM allowed
     except UnicodeDecodeError:
         _error(path, "is not UTF-8 text")
     if path.lower().endswith(".json") or text.lstrip().startswith(("{", "[")):

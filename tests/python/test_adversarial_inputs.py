@@ -41,3 +41,24 @@ def test_certify_reads_a_vehicle_file_with_a_byte_order_mark(tmp_path, hes_comma
     p = run(hes_command, "certify", vehicle, "--quiet", "--out", tmp_path / "o")
     assert p.returncode == 0, p.stderr
     assert json.loads((tmp_path / "o" / "certificate.json").read_text())["weighted"]["co2_g_per_km"] > 0
+
+
+def test_csv_inputs_with_a_byte_order_mark_are_read(tmp_path):
+    # Excel's "CSV UTF-8" starts with a BOM: the cycle and VECTO readers allowed it, while the runs
+    # file of hes batch, the cases file of hes validate and the fleet and statistics files of hes
+    # fleet took it as part of the first column's name ("type: column missing").
+    runs = tmp_path / "runs.csv"
+    runs.write_bytes(BOM + f"run_id,vehicle,payload_fraction\na,{SMALL},0.5\n".encode())
+    assert batch_cli.read_runs_csv(str(runs))[0]["run_id"] == "a"
+    cases = tmp_path / "cases.csv"
+    cases.write_bytes(BOM + f"# a note\nid,vehicle,measured_co2_g_per_km\nc1,{SMALL},600\n".encode())
+    rows, notes, _ = validation._read_cases_file(str(cases))
+    assert rows[0]["id"] == "c1" and notes == ["a note"]
+    cases.write_bytes(BOM + json.dumps([{"id": "c1", "vehicle": str(SMALL), "measured_co2_g_per_km": 600}]).encode())
+    assert validation._read_cases_file(str(cases))[0][0]["id"] == "c1"
+    table = tmp_path / "fleet.csv"
+    table.write_bytes(BOM + f"type,vehicle,share\ntractor,{SMALL},1\n".encode())
+    assert list(fleet.read_fleet(table)["type"]) == ["tractor"]
+    vkt = tmp_path / "vkt.csv"
+    vkt.write_bytes(BOM + b"year,vkt_type,vkt_km_per_day\n2020,tractor,300\n")
+    assert list(fleet._read_table(vkt, "vkt", ("year", "vkt_type", "vkt_km_per_day"), ("vkt_km_per_day",))["year"]) == [2020]

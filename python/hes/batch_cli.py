@@ -24,6 +24,7 @@ import os
 import sys
 
 from . import _core
+from .api import _read
 from .batch_runs import BACKENDS, RUN_KEYS, batch, normalise_runs
 
 _MAX_ERRORS_SHOWN = 10
@@ -50,10 +51,9 @@ def read_runs_csv(path: str) -> list[dict]:
     """The rows of a RUNS file, checked for shape, with relative paths made relative to its folder.
     Errors name the file, the row (and its line) and the field."""
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            text = f.read()
-    except OSError as e:
-        _core.raise_input_error("runs file", f'cannot open "{path}" ({e.strerror})')
+        # hes.simulate's reader: the size limit, no wait on a FIFO without a writer, its wording;
+        # a UTF-8 byte-order mark (Excel's "CSV UTF-8") allowed as in a cycle file.
+        text = _read(path, "runs").decode("utf-8-sig")
     except UnicodeDecodeError:
         _core.raise_input_error(f"{path}", "is not UTF-8 text")
     lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)

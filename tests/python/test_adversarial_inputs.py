@@ -62,3 +62,25 @@ def test_csv_inputs_with_a_byte_order_mark_are_read(tmp_path):
     vkt = tmp_path / "vkt.csv"
     vkt.write_bytes(BOM + b"year,vkt_type,vkt_km_per_day\n2020,tractor,300\n")
     assert list(fleet._read_table(vkt, "vkt", ("year", "vkt_type", "vkt_km_per_day"), ("vkt_km_per_day",))["year"]) == [2020]
+
+
+def test_hes_batch_reads_a_runs_file_with_a_byte_order_mark(tmp_path, hes_command):
+    runs = tmp_path / "runs.csv"
+    runs.write_bytes(BOM + f"run_id,vehicle\na,{SMALL}\n".encode())
+    p = run(hes_command, "batch", runs, "--out", tmp_path / "o", "--no-progress", "--workers", "1")
+    assert p.returncode == 0, p.stderr  # was: unknown column '\ufeffrun_id'
+    assert (tmp_path / "o" / "results.csv").is_file()
+
+
+# --------------------------------------------------------------- the runs file is read as every input
+
+def test_a_runs_file_that_is_a_pipe_or_endless_is_refused_not_waited_for(tmp_path, hes_command):
+    # read_runs_csv used open(): a FIFO without a writer hung hes batch for ever, and /dev/zero
+    # filled the memory (a MemoryError traceback). It now reads through hes.simulate's reader.
+    os.mkfifo(tmp_path / "runs.csv")
+    one_line(run(hes_command, "batch", tmp_path / "runs.csv", "--out", tmp_path / "o", timeout=60), 2, "hes",
+             "runs.csv: has no header row")
+    one_line(run(hes_command, "batch", "/dev/zero", "--out", tmp_path / "o", timeout=60), 2, "hes",
+             'runs file: "/dev/zero" is larger than the input limit of 64 MiB')
+    one_line(run(hes_command, "batch", tmp_path, "--out", tmp_path / "o"), 2, "hes", f'runs file: "{tmp_path}" is a directory')
+    assert not (tmp_path / "o").exists()

@@ -91,6 +91,9 @@ def factor_set_for(category: str, max_payload_kg: float, bus_service: str = "") 
     raise WeightingError("vehicle.category", f"no Table 2 weighting factors for category \"{category}\"")
 
 
+MIN_FACTOR, MAX_FACTOR = 1e-6, 1e6  # a user's weight is 0 or in this range
+
+
 def user_factor_set(text_or_weights) -> FactorSet:
     """A user's factor set: "U:R:M" (e.g. "1.5:3.5:5"), a sequence of three numbers, or a name
     of Table 2 (truck_up_to_5t, truck_5_to_25t, truck_over_25t, city_bus, ordinary_bus)."""
@@ -106,6 +109,12 @@ def user_factor_set(text_or_weights) -> FactorSet:
         raise WeightingError("factors", f"weights must be numbers, got {text_or_weights!r}") from None
     if not all(math.isfinite(x) and x >= 0 for x in w) or sum(w) <= 0:
         raise WeightingError("factors", "weights must be finite, >= 0, and not all 0")
+    # Weights are ratios (Table 2: 1 to 9): within these bounds sum(w * E) / sum(w) neither
+    # overflows (1e308:1e308:1e308 gave NaN, 1e306 each inf) nor loses digits in subnormal
+    # numbers (5e-324:0:0 gave 501.00 for a phase of 500.82 g/km).
+    for name, x in zip(("urban", "rural", "motorway"), w):
+        if x != 0 and not MIN_FACTOR <= x <= MAX_FACTOR:
+            raise WeightingError("factors", f"the {name} weight must be 0 or lie in [{MIN_FACTOR:g}, {MAX_FACTOR:g}], got {x:g}")
     return FactorSet("user", "given by the user", w[0], w[1], w[2], "user", "chosen by the user")
 
 

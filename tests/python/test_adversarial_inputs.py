@@ -84,3 +84,25 @@ def test_a_runs_file_that_is_a_pipe_or_endless_is_refused_not_waited_for(tmp_pat
              'runs file: "/dev/zero" is larger than the input limit of 64 MiB')
     one_line(run(hes_command, "batch", tmp_path, "--out", tmp_path / "o"), 2, "hes", f'runs file: "{tmp_path}" is a directory')
     assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------- certification weights
+
+@pytest.mark.parametrize("factors, weight", [("1e308:1e308:1e308", "urban"), ("1:1e306:1", "rural"),
+                                             ("5e-324:0:0", "urban"), ("1:1:1e7", "motorway")])
+def test_certify_weights_beyond_the_range_are_refused(tmp_path, hes_command, factors, weight):
+    # 1e308 each gave a certificate of NaN (exit 0, "NaN" in certificate.json); 1e306 gave inf;
+    # 5e-324 alone gave 501.00 g/km for a phase of 500.82 (digits lost in subnormal numbers).
+    with pytest.raises(hes.InputError) as e:
+        hes.certify(SMALL, factors=factors)
+    assert e.value.field == "factors" and f"the {weight} weight must be 0 or lie in [1e-06, 1e+06]" in e.value.reason
+    one_line(run(hes_command, "certify", SMALL, "--factors", factors, "--quiet", "--out", tmp_path / "o"), 2, "hes",
+             f"factors: the {weight} weight must be 0 or lie in")
+    assert not (tmp_path / "o").exists()
+
+
+def test_certify_weights_at_the_bounds_are_finite():
+    assert weighting.user_factor_set("1e6:0:1e-6").weights() == {"urban": 1e6, "rural": 0.0, "motorway": 1e-6}
+    w = hes.certify(SMALL, factors=(1e6, 1e6, 1e6)).weighted
+    assert all(math.isfinite(v) for k, v in w.items() if isinstance(v, float))
+    assert w["co2_g_per_km"] == pytest.approx(hes.certify(SMALL, factors="1:1:1").weighted["co2_g_per_km"], rel=1e-12)

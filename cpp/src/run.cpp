@@ -688,6 +688,13 @@ void write_outputs(const std::string& dir, const RunOutput& out, const std::vect
         remove_written();
         throw;
     }
+    // A folder in the place of an output (a folder named summary.json) makes its rename fail: found
+    // before any rename, so the files renamed before it are not replaced (the folder as it was).
+    for (std::size_t i = 0; i < targets.size(); ++i) {
+        if ((i == 1 && !with_steps) || !fs::is_directory(fs::symlink_status(targets[i], ec))) continue;
+        remove_written();
+        throw OutputError("cannot write \"" + targets[i].string() + "\" (Is a directory)");
+    }
     // Steps first, the summary after them, the extra files last: a summary.json beside a stale
     // steps.csv never appears, nor a certificate beside an older summary.
     auto rename = [&](const fs::path& from, const fs::path& to) {

@@ -10,6 +10,7 @@ run.json), so a summary never sits beside a missing or older table.
 """
 from __future__ import annotations
 
+import errno
 import os
 import re
 import uuid
@@ -116,6 +117,11 @@ def write_all(items, *, stale=(), sync: bool | None = None) -> list:
                 if isinstance(e, OSError) and not isinstance(e, _core.OutputError):
                     raise _output_error(path, e) from None
                 raise
+        # A folder in the place of an output (a folder named summary.csv) makes its rename fail:
+        # found before anything is removed or renamed, so the folder keeps its older files.
+        for _, path in staged:
+            if os.path.isdir(path) and not os.path.islink(path):
+                raise _output_error(path, IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), path))
         for path in stale:
             remove_stale(path)
         done = 0

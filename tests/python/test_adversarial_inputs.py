@@ -106,3 +106,40 @@ def test_certify_weights_at_the_bounds_are_finite():
     w = hes.certify(SMALL, factors=(1e6, 1e6, 1e6)).weighted
     assert all(math.isfinite(v) for k, v in w.items() if isinstance(v, float))
     assert w["co2_g_per_km"] == pytest.approx(hes.certify(SMALL, factors="1:1:1").weighted["co2_g_per_km"], rel=1e-12)
+
+
+# --------------------------------------------------------------- an output whose place holds a folder
+
+def test_a_folder_in_the_place_of_summary_json_leaves_the_older_steps(tmp_path, hes_command, hes_cli_command):
+    # The steps.csv was renamed over the older one before the rename of summary.json failed
+    # (exit 4): the older table was lost and the new one sat beside no summary.
+    for i, command in enumerate((hes_command, hes_cli_command)):
+        out = tmp_path / f"o{i}"
+        (out / "summary.json").mkdir(parents=True)
+        (out / "steps.csv").write_text("older\n")
+        prog = os.path.basename(command)
+        one_line(run(command, "run", SMALL, "--quiet", "--out", out), 4, prog, f'cannot write "{out}/summary.json" (Is a directory)')
+        assert (out / "steps.csv").read_text() == "older\n" and sorted(os.listdir(out)) == ["steps.csv", "summary.json"]
+
+
+def test_a_folder_in_the_place_of_the_certificate_leaves_the_older_result(tmp_path, hes_command):
+    out = tmp_path / "o"
+    (out / "certificate.json").mkdir(parents=True)
+    (out / "steps.csv").write_text("older\n")
+    (out / "summary.json").write_text("{}\n")
+    one_line(run(hes_command, "certify", SMALL, "--quiet", "--out", out), 4, "hes", "certificate.json\" (Is a directory)")
+    assert (out / "steps.csv").read_text() == "older\n" and (out / "summary.json").read_text() == "{}\n"
+    assert sorted(os.listdir(out)) == ["certificate.json", "steps.csv", "summary.json"]
+
+
+def test_write_all_with_a_folder_in_the_place_of_a_later_file_changes_nothing(tmp_path):
+    # hes vecto run/import/compare: summary.parquet and summary.csv were replaced before run.json
+    # (a folder) failed.
+    (tmp_path / "a.csv").write_text("older\n")
+    (tmp_path / "b.json").mkdir()
+    (tmp_path / "stale.csv").write_text("kept\n")
+    with pytest.raises(hes._core.OutputError, match=r'cannot write ".*b.json" \(Is a directory\)'):
+        outputs.write_all([(tmp_path / "a.csv", outputs.text_writer("new\n")), (tmp_path / "b.json", outputs.text_writer("{}"))],
+                          stale=[tmp_path / "stale.csv"])
+    assert (tmp_path / "a.csv").read_text() == "older\n" and (tmp_path / "stale.csv").read_text() == "kept\n"
+    assert sorted(os.listdir(tmp_path)) == ["a.csv", "b.json", "stale.csv"]

@@ -106,6 +106,13 @@ CASES = [
      "NUL character"),
     ("ref-long-name", {"engine": {"FullLoadCurve": "x" * 5000 + ".vfld"}}, None, "my engine.veng: Body.FullLoadCurve",
      "referenced file not found"),
+    # flags given as text: "no" was taken as not engine-only, a gearbox's "false" as declaration mode
+    ("vecto-engine-only-text", {"job": {"EngineOnlyMode": "no"}}, None, "small job.vecto: Body.EngineOnlyMode",
+     "must be a bool"),
+    ("vecto-declaration-mode-text", {"job": {"SavedInDeclMode": "true"}}, None, "small job.vecto: Body.SavedInDeclMode",
+     "must be a bool"),
+    ("vgbx-declaration-mode-text", {"gearbox": {"SavedInDeclMode": "false"}}, None, "box.vgbx: Body.SavedInDeclMode",
+     "must be a bool"),
 ]
 
 

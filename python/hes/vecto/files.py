@@ -548,6 +548,8 @@ def read_job(path, *, allow_outside_refs: bool = False, declaration_dir=None) ->
     roots = reference_roots(path, declaration_dir, allow_outside_refs)
     files = {"job": path}
     job = _load_body(path, "job")
+    for key in ("SavedInDeclMode", "EngineOnlyMode"):  # read as flags: "no" is not false, nor "true" true
+        json_value(job, key, path, "Body", "bool", default=False)
     parts = {}
     for role, key in (("vehicle", "VehicleFile"), ("engine", "EngineFile"), ("gearbox", "GearboxFile")):
         files[role] = resolve(json_value(job, key, path, "Body", "string"), path, f"Body.{key}", roots)
@@ -562,6 +564,7 @@ def read_job(path, *, allow_outside_refs: bool = False, declaration_dir=None) ->
         parts[role] = reader(files[role])
 
     gbx = files["gearbox"]
+    json_value(gearbox, "SavedInDeclMode", gbx, "Body", "bool", default=True)  # chooses the shift fields read
     gears = json_value(gearbox, "Gears", gbx, "Body", "list")
     if len(gears) < 2:
         fail(f"{file_name(gbx)}: Body.Gears", "needs the axle (entry 0) and at least one gear")

@@ -18,6 +18,7 @@ namespace {
 constexpr double kMaxSpeedKmh = 200.0;
 constexpr double kMaxGradePercent = 40.0;
 constexpr double kMaxLimitSpeedKmh = 150.0;  // acceleration limits must hold (extrapolated) up to here
+constexpr double kMinAccelerationMps2 = 0.01;  // a .vacc acceleration below it never gets a truck going
 
 std::string trim(const std::string& s) {
     const auto b = s.find_first_not_of(" \t\r");
@@ -148,8 +149,10 @@ AccelerationLimits build_acceleration_limits(const std::vector<double>& speed_km
         if (!std::isfinite(speed_kmh[i]) || speed_kmh[i] < 0 || speed_kmh[i] > kMaxSpeedKmh)
             throw InputError(source + ".v", "must be finite and within [0, 200] km/h" + row);
         if (i > 0 && !(speed_kmh[i] > speed_kmh[i - 1])) throw InputError(source + ".v", "must increase strictly" + row);
-        if (!(std::isfinite(acc[i]) && acc[i] > 0 && acc[i] <= 10))
-            throw InputError(source + ".acc", "must be a positive acceleration up to 10 m/s2" + row);
+        // Not merely > 0: an acceleration of 1e-300 m/s2 drove a 3 km cycle in 7.7e151 s
+        // (CO2 2.8e151 g/km) without a warning.
+        if (!(std::isfinite(acc[i]) && acc[i] >= kMinAccelerationMps2 && acc[i] <= 10))
+            throw InputError(source + ".acc", "must be an acceleration in [0.01, 10] m/s2" + row);
         if (!(std::isfinite(dec[i]) && dec[i] < 0 && dec[i] >= -10))
             throw InputError(source + ".dec", "must be a negative deceleration down to -10 m/s2" + row);
         a.speed_mps.push_back(speed_kmh[i] / 3.6);
@@ -158,7 +161,8 @@ AccelerationLimits build_acceleration_limits(const std::vector<double>& speed_km
     }
     // Extrapolated beyond the ends, a limit must keep its sign from 0 up to 150 km/h.
     for (double v : {0.0, kMaxLimitSpeedKmh / 3.6}) {
-        if (!(a.acc(v) > 0)) throw InputError(source + ".acc", "extrapolates to a non-positive acceleration within 0-150 km/h");
+        if (!(a.acc(v) >= kMinAccelerationMps2))
+            throw InputError(source + ".acc", "extrapolates to an acceleration below 0.01 m/s2 within 0-150 km/h");
         if (!(a.dec(v) < 0)) throw InputError(source + ".dec", "extrapolates to a non-negative deceleration within 0-150 km/h");
     }
     return a;

@@ -143,3 +143,26 @@ def test_write_all_with_a_folder_in_the_place_of_a_later_file_changes_nothing(tm
                           stale=[tmp_path / "stale.csv"])
     assert (tmp_path / "a.csv").read_text() == "older\n" and (tmp_path / "stale.csv").read_text() == "kept\n"
     assert sorted(os.listdir(tmp_path)) == ["a.csv", "b.json", "stale.csv"]
+
+
+# --------------------------------------------------------------- acceleration limits
+
+VDRI = "<s>,<v>,<grad>,<stop>\n0,0,0,2\n100,50,0,0\n2000,50,0,0\n3000,0,0,0\n"
+VACC_HEAD = "v [km/h],acc [m/s2],dec [m/s2]\n"
+
+
+@pytest.mark.parametrize("rows, reason", [("0,1e-300,-1\n100,1e-300,-1\n", "must be an acceleration in [0.01, 10] m/s2, point 1"),
+                                          ("0,1,-1\n100,0.3334,-1\n", "extrapolates to an acceleration below 0.01 m/s2")])
+def test_an_acceleration_limit_that_never_gets_the_truck_going_is_refused(tmp_path, hes_command, hes_cli_command, rows, reason):
+    # acc 1e-300 m/s2 was accepted: the 3 km cycle took 7.7e151 s at 1.4e-148 km/h and
+    # 2.8e151 g CO2/km, exit 0 without a warning.
+    (tmp_path / "c.vdri").write_text(VDRI)
+    (tmp_path / "slow.vacc").write_text(VACC_HEAD + rows)
+    with pytest.raises(hes.InputError) as e:
+        hes.simulate(SMALL, cycle=tmp_path / "c.vdri", acceleration_limits=tmp_path / "slow.vacc")
+    assert e.value.field == f"{tmp_path / 'slow.vacc'}.acc" and reason in e.value.reason
+    one_line(run(hes_command, "run", SMALL, "--cycle", tmp_path / "c.vdri", "--acceleration-limits", tmp_path / "slow.vacc",
+                 "--quiet", "--out", tmp_path / "o"), 2, "hes", reason)
+    assert not (tmp_path / "o").exists()
+    ok = {"speed_kmh": [0, 100], "acc_mps2": [0.01, 0.01], "dec_mps2": [-1, -1]}  # the bound itself runs
+    assert hes.simulate(SMALL, cycle=tmp_path / "c.vdri", acceleration_limits=ok).summary["distance_km"] == pytest.approx(3.0)

@@ -166,3 +166,64 @@ def test_an_acceleration_limit_that_never_gets_the_truck_going_is_refused(tmp_pa
     assert not (tmp_path / "o").exists()
     ok = {"speed_kmh": [0, 100], "acc_mps2": [0.01, 0.01], "dec_mps2": [-1, -1]}  # the bound itself runs
     assert hes.simulate(SMALL, cycle=tmp_path / "c.vdri", acceleration_limits=ok).summary["distance_km"] == pytest.approx(3.0)
+
+
+# --------------------------------------------------------------- hes vecto compare on a variant of VECTO's results
+
+VECTO = REPO.parent / "shared" / "reference" / "vecto"
+JOB_40T = VECTO / "40t-long-haul-truck" / "40t_Long_Haul_Truck.vecto"
+RESULTS_301 = VECTO / "40t-long-haul-truck" / "results-vecto-3.0.1"
+VSUM = "40t_Long_Haul_Truck.vsum"
+VMOD = "40t_Long_Haul_Truck_RegionalDeliveryEmptyLoading.vmod"
+needs_reference = pytest.mark.skipif(not (JOB_40T.exists() and (VECTO / "declaration").is_dir()),
+                                     reason=f"VECTO reference data not found at {VECTO}")
+
+
+def one_run_results(tmp_path, edit_vsum=None, edit_vmod=None):
+    """VECTO's 3.0.1 results of the 40 t truck cut to one run (its .vsum and one .vmod), built
+    from ../shared at test time."""
+    folder = tmp_path / "results"
+    folder.mkdir()
+    for name, edit in ((VSUM, edit_vsum), (VMOD, edit_vmod)):
+        text = (RESULTS_301 / name).read_text(encoding="utf-8-sig")
+        (folder / name).write_text(edit(text) if edit else text, encoding="utf-8")
+    return folder
+
+
+def json_numbers_are_finite(path):
+    json.loads(path.read_text(), parse_constant=lambda name: pytest.fail(f"{path.name} holds {name}"))
+
+
+@needs_reference
+def test_compare_of_one_run_writes_valid_json(tmp_path, hes_command):
+    # R^2 over one run is undefined: comparison.json held "r_squared": NaN (not JSON) and
+    # comparison.md "R^2 nan", from VECTO's own results cut to one run.
+    results = one_run_results(tmp_path)
+    p = run(hes_command, "vecto", "compare", JOB_40T, results, "--declaration", VECTO / "declaration", "--no-plots",
+            "--out", tmp_path / "o", timeout=600)
+    assert p.returncode == 0, p.stderr
+    json_numbers_are_finite(tmp_path / "o" / "comparison.json")
+    summary = json.loads((tmp_path / "o" / "comparison.json").read_text())["summary"]
+    assert all(s["r_squared"] is None for s in summary.values())
+    assert "nan" not in (tmp_path / "o" / "comparison.md").read_text()
+
+
+@needs_reference
+def test_compare_missions_with_a_vsum_time_of_zero_writes_valid_json(tmp_path, hes_command):
+    # A .vsum time of 0 s left no driving-time difference: the summary's mean and max were NaN.
+    def zero_time(text):
+        lines = text.splitlines()
+        column = lines[0].split(",").index("time [s]")
+        rows = [line.split(",") for line in lines[1:]]
+        for row in rows:
+            row[column] = "0"
+        return "\n".join([lines[0]] + [",".join(r) for r in rows]) + "\n"
+
+    results = one_run_results(tmp_path, edit_vsum=zero_time)
+    p = run(hes_command, "vecto", "compare", JOB_40T, results, "--declaration", VECTO / "declaration", "--missions",
+            "--out", tmp_path / "o", timeout=900)
+    assert p.returncode == 0, p.stderr
+    json_numbers_are_finite(tmp_path / "o" / "missions_comparison.json")
+    summary = json.loads((tmp_path / "o" / "missions_comparison.json").read_text())["summary"]
+    assert summary["time_s"] == {"mean_absolute_error_percent": None, "max_absolute_error_percent": None}
+    assert summary["co2_g_per_km"]["mean_absolute_error_percent"] >= 0

@@ -77,6 +77,10 @@ POSITION_TOLERANCE_M = 0.5
 MAX_ROAD_ITERATIONS = 8
 
 
+def _finite_or_none(value):
+    return value if math.isfinite(value) else None
+
+
 def _key(text: str) -> str:
     return re.sub(r"[^a-z0-9]", "", str(text).lower())
 
@@ -326,8 +330,10 @@ class Comparison:
         lines.append("")
         for c in configs:
             agreement = np.mean([r.gear_agreement_percent.get(c, np.nan) for r in self.runs])
+            r2 = self.r_squared(c)
+            r2_text = f"{r2:.5f}" if math.isfinite(r2) else "n/a (fewer than 2 distinct VECTO values)"
             lines.append(f"{c}: mean absolute error {self.mean_absolute_error_percent(c):.3f} %, "
-                         f"max {self.max_absolute_error_percent(c):.3f} %, R^2 {self.r_squared(c):.5f}, "
+                         f"max {self.max_absolute_error_percent(c):.3f} %, R^2 {r2_text}, "
                          f"in VECTO's gear {agreement:.1f} % of the time")
         lines += ["", "g/km over our own distance driven; VECTO's over its .vsum distance.", "",
                   f"distance [km] and reduced-speed time [s] (steps more than {REDUCED_SPEED_TOLERANCE_KMH} km/h below "
@@ -367,7 +373,8 @@ class Comparison:
             "near_zero_kwh": NEAR_ZERO_KWH,
             "summary": {c: {"mean_absolute_error_percent": self.mean_absolute_error_percent(c),
                             "max_absolute_error_percent": self.max_absolute_error_percent(c),
-                            "r_squared": self.r_squared(c)} for c in configs},
+                            # null, not NaN (no JSON number), where undefined: one run, or VECTO's equal
+                            "r_squared": _finite_or_none(self.r_squared(c))} for c in configs},
             "warnings": self.warnings(),
             "excluded": self.excluded,
             "runs": [{"vehicle": r.vehicle, "mission": r.mission, "loading": r.loading, "mass_kg": r.mass_kg,

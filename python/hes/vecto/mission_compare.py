@@ -32,6 +32,10 @@ def _key(text) -> str:
     return re.sub(r"[^a-z0-9]", "", str(text).lower())
 
 
+def _finite_or_none(value):
+    return value if math.isfinite(value) else None
+
+
 def _pct(ours, vecto):
     return 100.0 * (ours - vecto) / vecto if isinstance(vecto, float) and vecto != 0 and math.isfinite(ours) else math.nan
 
@@ -133,8 +137,10 @@ class MissionComparison:
     def to_dict(self) -> dict:
         return {"job": self.job, "vsum": self.vsum, "vecto_version": self.vecto_version,
                 "co2_basis": "3.16 x FC-Map" if self.vecto_version == "3.0.1" else "3.16 x FC-Final",
-                "summary": {m: {"mean_absolute_error_percent": self.mean_absolute_error_percent(m),
-                                "max_absolute_error_percent": self.max_absolute_error_percent(m)} for m, _ in METRICS},
+                # null, not NaN (no JSON number), where no run has the metric (an empty or 0 .vsum cell)
+                "summary": {m: {"mean_absolute_error_percent": _finite_or_none(self.mean_absolute_error_percent(m)),
+                                "max_absolute_error_percent": _finite_or_none(self.max_absolute_error_percent(m))}
+                            for m, _ in METRICS},
                 "warnings": self.warnings(), "excluded": self.excluded, "not_in_vecto": self.not_in_vecto,
                 "runs": json.loads(self.frame().to_json(orient="records"))}
 

@@ -227,3 +227,16 @@ def test_compare_missions_with_a_vsum_time_of_zero_writes_valid_json(tmp_path, h
     summary = json.loads((tmp_path / "o" / "missions_comparison.json").read_text())["summary"]
     assert summary["time_s"] == {"mean_absolute_error_percent": None, "max_absolute_error_percent": None}
     assert summary["co2_g_per_km"]["mean_absolute_error_percent"] >= 0
+
+
+@needs_reference
+@pytest.mark.parametrize("name", [VSUM, VMOD])
+def test_a_vecto_results_column_named_twice_is_refused(tmp_path, hes_command, name):
+    # A .vmod with v_act twice was exit 3 (a numpy broadcast ValueError); a .vsum took the last.
+    column = "v_act [km/h]" if name == VMOD else "CO2 [g/km]"
+    other = "v_targ" if name == VMOD else "CO2 [g/tkm]"
+    edit = lambda text: text.replace(other, column, 1)
+    results = one_run_results(tmp_path, **({"edit_vmod": edit} if name == VMOD else {"edit_vsum": edit}))
+    one_line(run(hes_command, "vecto", "compare", JOB_40T, results, "--declaration", VECTO / "declaration", "--no-plots",
+                 "--out", tmp_path / "o", timeout=600), 2, "hes", f"{name}: column '{column}': appears twice in the header")
+    assert not (tmp_path / "o").exists()

@@ -363,13 +363,25 @@ def read_vsum(path) -> List[dict]:
     """Summary rows keyed by the header text as written ("CO2 [g/km]"); numbers as float, empty
     cells None, other text (e.g. "-", "Success", "0-1") as str."""
     header, rows = read_csv_cells(path, comments=False)
+    _unique_columns(header, path)
     return [dict(zip(header, map(_cell_value, cells))) for _, cells in rows]
+
+
+def _unique_columns(header: List[str], path) -> None:
+    """A column named twice is refused: which would be the run's value? (a .vmod's gave an
+    internal error, a .vsum's took the last silently)."""
+    seen = set()
+    for cell in header:
+        if cell in seen:
+            fail(f"{file_name(path)}: column {show(cell)}", "appears twice in the header")
+        seen.add(cell)
 
 
 def read_vmod(path) -> pd.DataFrame:
     """Modal output as a numeric DataFrame, columns = header texts. Empty cells and the "-" that
     2.2 writes for unused columns are NaN; any other text is an error naming its row."""
     header, rows = read_csv_cells(path, comments=False)
+    _unique_columns(header, path)
     raw = pd.DataFrame([cells for _, cells in rows], columns=range(len(header)))
     frame = pd.DataFrame(index=raw.index)
     for j, name in enumerate(header):

@@ -53,8 +53,16 @@ nlohmann::json to_json(const py::handle& o, const TreePath* path) {
     if (PyLong_Check(p)) {
         int overflow = 0;
         const long long v = PyLong_AsLongLongAndOverflow(p, &overflow);
-        if (overflow) return o.cast<double>();
-        return v;
+        if (!overflow) return v;
+        // Beyond a long long: as a double, or bad input when beyond a double too (10**400 gave a
+        // RuntimeError "Unable to cast Python instance of type <class 'int'>"; in a file it is
+        // "number overflow", exit 2).
+        const double d = PyLong_AsDouble(p);
+        if (d == -1.0 && PyErr_Occurred()) {
+            PyErr_Clear();
+            throw hes::InputError(path ? path->field() : "vehicle", "is a whole number beyond a double");
+        }
+        return d;
     }
     if (PyUnicode_Check(p)) {
         Py_ssize_t size = 0;

@@ -237,6 +237,8 @@ def load_cycle(cycle: Any = None) -> tuple[_core.Cycle, tuple[str, str, str]]:
                 return np.ascontiguousarray(columns[name], dtype=np.float64)
             except (TypeError, ValueError):
                 _core.raise_input_error(f"cycle.{name}", "must hold numbers")
+            except OverflowError:  # a Python int such as 10**400: an OverflowError escaped
+                _core.raise_input_error(f"cycle.{name}", "holds a number beyond a double")
 
         arrays = {k: numbers(k) for k in ("time_s", "speed_kmh", "grade_percent", "altitude_m", "gear")}
         phase = np.asarray(columns["phase"], dtype=object).astype(str).tolist() if "phase" in columns else []

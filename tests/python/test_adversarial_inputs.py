@@ -240,3 +240,21 @@ def test_a_vecto_results_column_named_twice_is_refused(tmp_path, hes_command, na
     one_line(run(hes_command, "vecto", "compare", JOB_40T, results, "--declaration", VECTO / "declaration", "--no-plots",
                  "--out", tmp_path / "o", timeout=600), 2, "hes", f"{name}: column '{column}': appears twice in the header")
     assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------- Python numbers beyond a double
+
+def test_a_python_int_beyond_a_double_is_bad_input():
+    # A vehicle dict's 10**400 raised RuntimeError ("Unable to cast Python instance of type
+    # <class 'int'>"), a cycle dict's an OverflowError; a file's is "number overflow" (exit 2).
+    vehicle = json.loads(SMALL.read_text())
+    vehicle["vehicle"]["curb_mass_kg"] = 10 ** 400
+    with pytest.raises(hes.InputError) as e:
+        hes.simulate(vehicle)
+    assert e.value.field == "vehicle.curb_mass_kg" and e.value.reason == "is a whole number beyond a double"
+    vehicle["vehicle"]["curb_mass_kg"] = 2 ** 64  # beyond a long long, within a double: the range rule
+    with pytest.raises(hes.InputError, match=r"vehicle.curb_mass_kg: must lie in \[100, 200000\]"):
+        hes.simulate(vehicle)
+    with pytest.raises(hes.InputError) as e:
+        hes.simulate(SMALL, cycle={"time_s": [0, 1, 10 ** 400], "speed_kmh": [0, 5, 10]})
+    assert e.value.field == "cycle.time_s" and e.value.reason == "holds a number beyond a double"

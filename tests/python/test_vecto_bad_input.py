@@ -113,11 +113,13 @@ CASES = [
      "must be a bool"),
     ("vgbx-declaration-mode-text", {"gearbox": {"SavedInDeclMode": "false"}}, None, "box.vgbx: Body.SavedInDeclMode",
      "must be a bool"),
+    ("veng-model-name-newline", {"engine": {"ModelName": "line one\nline two"}}, None, "my engine.veng: Body.ModelName",
+     "holds a control character"),
 ]
 
 
 # found only when the native vehicle is built, after the declaration tables are read
-AFTER_TABLES = {"vfld-negative-torque", "veng-inertia-text", "veng-negative-displacement"}
+AFTER_TABLES = {"vfld-negative-torque", "veng-inertia-text", "veng-negative-displacement", "veng-model-name-newline"}
 PARAMS = [pytest.param(*c, id=c[0], marks=[needs_declaration] if c[0] in AFTER_TABLES else []) for c in CASES]
 
 

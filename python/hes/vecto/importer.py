@@ -338,6 +338,8 @@ def _vecto_field(native: str, job) -> str:
         return name("gearbox", "Body.Gears[0]" if native.startswith("final_drive") else "Body.Gears")
     if native.startswith("retarder") and "retarder loss map" in job.files:
         return name("retarder loss map")
+    if native == "name" and isinstance(job.engine.get("ModelName"), str) and job.engine["ModelName"].strip():
+        return name("engine", "Body.ModelName")  # the imported name starts with it
     return f"{files.file_name(job.path)} (imported vehicle)"
 
 

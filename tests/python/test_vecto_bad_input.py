@@ -115,6 +115,12 @@ CASES = [
      "must be a bool"),
     ("veng-model-name-newline", {"engine": {"ModelName": "line one\nline two"}}, None, "my engine.veng: Body.ModelName",
      "holds a control character"),
+    # RRCISO in kg/t (5.0) on the second axle: named with its axle and its written value, not as the
+    # load-weighted coefficient of all axles
+    ("vveh-rrciso-in-kg-per-t", {"vehicle": {"AxleConfig": {"Type": "4x2", "Axles": [
+        {"Wheels": "315/70 R22.5", "TwinTyres": False, "RRCISO": 0.006, "FzISO": 31300.0},
+        {"Wheels": "315/70 R22.5", "TwinTyres": True, "RRCISO": 5.0, "FzISO": 31300.0}]}}}, None,
+     "truck.vveh: Body.AxleConfig.Axles[1].RRCISO", "5 is outside [0.0001, 0.1]"),
 ]
 
 

@@ -532,6 +532,11 @@ def _check_vehicle(vehicle: dict, path: Path) -> None:
         for key in ("RRCISO", "FzISO"):
             if json_value(axle, key, path, where) <= 0:
                 fail(f"{file_name(path)}: {where}.{key}", "must be > 0")
+        # The core's range for a tyre's coefficient (vehicle.axles[].rrc_iso), checked here so that
+        # the message names this axle and the value written, not the load-weighted coefficient.
+        rrc = axle["RRCISO"]
+        if not 1e-4 <= rrc <= 0.1:
+            fail(f"{file_name(path)}: {where}.RRCISO", f"{rrc:g} is outside [0.0001, 0.1] (a coefficient, e.g. 0.0055, not kg/t)")
 
 
 def _retarder(vehicle: dict, path: Path, files: Dict[str, Path], roots=None) -> Optional[dict]:

@@ -107,7 +107,9 @@ class _Finder:
 
     def find(self, record: dict) -> str | None:
         """The path of the input to re-run with; None for an embedded input."""
-        role, source, sha = record.get("role", "?"), str(record.get("source", "")), record.get("sha256", "")
+        role, source, sha = record.get("role", "?"), record.get("source"), record.get("sha256", "")
+        if not isinstance(source, str) or not source:  # an edited record (null, a number, ""): nothing to look for
+            _bad(f"inputs.{role}.source", "is not a file path, embedded:NAME or python:KIND, so the input cannot be found")
         if source.startswith("embedded:"):
             return None
         if source.startswith("python:"):

@@ -186,3 +186,16 @@ def test_bad_result_dir_exits_2_with_one_line(tmp_path, hes_command, make, field
     make(tmp_path)
     p = run(hes_command, "verify", tmp_path)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and field in p.stderr, p.stderr
+
+
+@pytest.mark.parametrize("source", [None, 7, ""])
+def test_a_record_without_a_source_path_exits_2_naming_it(result, hes_command, source):
+    """An edited summary.json whose vehicle record has no usable source: one line naming the field, not
+    a look-up of the file "None"."""
+    doc = json.loads((result / "summary.json").read_text())
+    vehicle = next(r for r in doc["inputs"] if r["role"] == "vehicle")
+    vehicle["source"] = source
+    (result / "summary.json").write_text(json.dumps(doc, indent=1))
+    p = run(hes_command, "verify", result)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert "inputs.vehicle.source" in p.stderr and "cannot be found" in p.stderr and '"None"' not in p.stderr, p.stderr

@@ -390,7 +390,6 @@ private:
         return c_.distance_m[j] - a_.braking_distance(v, approach(j)) - kBrakeMargin;
     }
 
-    // Towards `target` over ds within [dec(v), acc(v)] (notes 6.1 Accelerate).
     // Towards a stop `to_go` ahead with no target speed on the way: the end speed of a step of
     // (from rest, at most half the way) ds at the .vacc acceleration, up to the speed from which
     // the .vacc deceleration still stops in what is left.
@@ -399,6 +398,7 @@ private:
         return accelerate(v, std::sqrt(2 * std::abs(a_.dec(0.0)) * (to_go - ds)), ds);
     }
 
+    // Towards `target` over ds within [dec(v), acc(v)] (notes 6.1 Accelerate).
     double accelerate(double v, double target, double ds) const {
         double a = (target * target - v * v) / (2 * ds);
         a = std::min(std::max(a, a_.dec(v)), a_.acc(v));
@@ -422,10 +422,9 @@ private:
     // is what the gear sustains, not the one step of a shift into it.
     bool holds(Powertrain& pt, const StepInput& in, int g, double v) {
         OperatingPoint q;
-        const double dt = ds_ / v;
-        pt.set_step_dt(dt);
-        pt.solve_into(q, v, v, dt, *in.grade, g, /*engine_inertia=*/false);
-        return q.clutch != kClutchOpen && q.feasible;
+        const StepInput at_v{in.k, in.t0, v, ds_ / v, in.grade};
+        pt.set_step_dt(at_v.dt);
+        return carries_without_inertia(pt, at_v, v, g, q);
     }
 
     // The end speed over this step at which gear g runs the engine exactly at full load (the

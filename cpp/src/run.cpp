@@ -666,6 +666,13 @@ void write_outputs(const std::string& dir, const RunOutput& out, const std::vect
     const std::string suffix = ".tmp." + std::to_string(static_cast<long>(::getpid()));
     auto temporary = [&](const fs::path& target) { return fs::path(target.string() + suffix); };
     const bool with_steps = out.result.options.record_steps;
+    // A folder in the place of an output (a folder named summary.json) would make its rename fail
+    // after the files renamed before it had replaced the older ones: refused before anything is
+    // written (the folder as it was).
+    for (const fs::path& target : targets) {
+        if ((target == steps && !with_steps) || !fs::is_directory(fs::symlink_status(target, ec))) continue;
+        throw OutputError("cannot write \"" + target.string() + "\" (Is a directory)");
+    }
     // Every file to a temporary first; only when all are written are they renamed, so a failure
     // (a full disk, a file-size limit) leaves the folder as it was.
     std::vector<fs::path> written;  // temporaries, in rename order: steps, summary, then `after`
@@ -687,13 +694,6 @@ void write_outputs(const std::string& dir, const RunOutput& out, const std::vect
     } catch (...) {
         remove_written();
         throw;
-    }
-    // A folder in the place of an output (a folder named summary.json) makes its rename fail: found
-    // before any rename, so the files renamed before it are not replaced (the folder as it was).
-    for (std::size_t i = 0; i < targets.size(); ++i) {
-        if ((i == 1 && !with_steps) || !fs::is_directory(fs::symlink_status(targets[i], ec))) continue;
-        remove_written();
-        throw OutputError("cannot write \"" + targets[i].string() + "\" (Is a directory)");
     }
     // Steps first, the summary after them, the extra files last: a summary.json beside a stale
     // steps.csv never appears, nor a certificate beside an older summary.

@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import _core
 from ..api import simulate
+from ..json_text import number_or_null
 from . import files
 from .importer import load_job
 
@@ -75,10 +76,6 @@ REDUCED_SPEED_WARNING_S = 1.0
 # positions then driven agree within this; at most this many simulations per run.
 POSITION_TOLERANCE_M = 0.5
 MAX_ROAD_ITERATIONS = 8
-
-
-def _finite_or_none(value):
-    return value if math.isfinite(value) else None
 
 
 def _key(text: str) -> str:
@@ -374,7 +371,7 @@ class Comparison:
             "summary": {c: {"mean_absolute_error_percent": self.mean_absolute_error_percent(c),
                             "max_absolute_error_percent": self.max_absolute_error_percent(c),
                             # null, not NaN (no JSON number), where undefined: one run, or VECTO's equal
-                            "r_squared": _finite_or_none(self.r_squared(c))} for c in configs},
+                            "r_squared": number_or_null(self.r_squared(c))} for c in configs},
             "warnings": self.warnings(),
             "excluded": self.excluded,
             "runs": [{"vehicle": r.vehicle, "mission": r.mission, "loading": r.loading, "mass_kg": r.mass_kg,

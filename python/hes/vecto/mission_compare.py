@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..json_text import number_or_null
 from . import files
 from . import run as job_runs
 
@@ -30,10 +31,6 @@ FUEL_COLUMNS = ("FC-Final [g/km]", "FC-Map [g/km]")
 
 def _key(text) -> str:
     return re.sub(r"[^a-z0-9]", "", str(text).lower())
-
-
-def _finite_or_none(value):
-    return value if math.isfinite(value) else None
 
 
 def _pct(ours, vecto):
@@ -138,8 +135,8 @@ class MissionComparison:
         return {"job": self.job, "vsum": self.vsum, "vecto_version": self.vecto_version,
                 "co2_basis": "3.16 x FC-Map" if self.vecto_version == "3.0.1" else "3.16 x FC-Final",
                 # null, not NaN (no JSON number), where no run has the metric (an empty or 0 .vsum cell)
-                "summary": {m: {"mean_absolute_error_percent": _finite_or_none(self.mean_absolute_error_percent(m)),
-                                "max_absolute_error_percent": _finite_or_none(self.max_absolute_error_percent(m))}
+                "summary": {m: {"mean_absolute_error_percent": number_or_null(self.mean_absolute_error_percent(m)),
+                                "max_absolute_error_percent": number_or_null(self.max_absolute_error_percent(m))}
                             for m, _ in METRICS},
                 "warnings": self.warnings(), "excluded": self.excluded, "not_in_vecto": self.not_in_vecto,
                 "runs": json.loads(self.frame().to_json(orient="records"))}
